@@ -1,0 +1,94 @@
+"""The one place that initialises Taichi.
+
+Importing :mod:`taichi_sph` never calls ``ti.init``; :func:`init` does, once per
+(arch, precision) choice.  Calling it again with the same choice is free, so several
+simulations can be built one after another in one process.  A different choice resets
+Taichi, which invalidates every field allocated before: simulations built earlier must
+not be used after that (they check :func:`generation` and raise).
+"""
+
+from __future__ import annotations
+
+import os
+
+import taichi as ti
+
+ARCHES = ("auto", "cpu", "gpu")
+PRECISIONS = ("f32", "f64")
+
+_current: dict = {"arch": None, "precision": None, "resolved": None, "generation": 0}
+
+
+def _resolve_gpu() -> object | None:
+    """The first GPU backend this Taichi build supports, or None."""
+    from taichi.lang.misc import is_arch_supported
+
+    for arch in (ti.cuda, ti.metal, ti.vulkan):
+        try:
+            if is_arch_supported(arch):
+                return arch
+        except Exception:  # a backend that cannot even be queried is unavailable
+            continue
+    return None
+
+
+def init(arch: str = "auto", precision: str = "f32", *, cpu_threads: int | None = None) -> str:
+    """Initialise Taichi; return the backend in use (``"x64"``, ``"cuda"``, ...).
+
+    arch: ``"auto"`` (CUDA/Metal/Vulkan when present, else CPU), ``"cpu"`` or ``"gpu"``
+    (error when no GPU backend works).  precision: ``"f32"`` (default) or ``"f64"``, the
+    type of every real-valued field and literal.
+    """
+    if arch not in ARCHES:
+        raise ValueError(f"arch must be one of {ARCHES}, got {arch!r}")
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+    if _current["arch"] == arch and _current["precision"] == precision:
+        return _current["resolved"]
+    if _current["arch"] is not None:
+        ti.reset()
+    if arch == "cpu":
+        target = ti.cpu
+    else:
+        target = _resolve_gpu()
+        if target is None:
+            if arch == "gpu":
+                raise RuntimeError("arch 'gpu' was asked for but no GPU backend (CUDA, Metal, Vulkan) works here")
+            target = ti.cpu
+    kwargs = dict(
+        arch=target,
+        default_fp=ti.f32 if precision == "f32" else ti.f64,
+        default_ip=ti.i32,
+        log_level=ti.WARN,
+        offline_cache=True,
+    )
+    threads = cpu_threads or int(os.environ.get("TAICHI_SPH_CPU_THREADS", "0")) or None
+    if threads and target == ti.cpu:
+        kwargs["cpu_max_num_threads"] = threads
+    ti.init(**kwargs)
+    _current.update(arch=arch, precision=precision, resolved=str(target).split(".")[-1])
+    _current["generation"] += 1
+    return _current["resolved"]
+
+
+def is_initialised() -> bool:
+    return _current["arch"] is not None
+
+
+def generation() -> int:
+    """Counter that changes whenever Taichi is re-initialised."""
+    return _current["generation"]
+
+
+def precision() -> str:
+    return _current["precision"] or "f32"
+
+
+def real_dtype():
+    return ti.f32 if precision() == "f32" else ti.f64
+
+
+def numpy_real():
+    import numpy as np
+
+    return np.float32 if precision() == "f32" else np.float64

@@ -1,0 +1,373 @@
+"""Case files: TOML in SI units, validated strictly against :mod:`taichi_sph.schema`.
+
+Everything is checked here, before any kernel compiles: unknown sections and keys, wrong
+types, non-physical values and inconsistent geometry raise :class:`CaseError` with a
+one-line message naming the file, the key and what is expected.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+import sys
+from dataclasses import make_dataclass
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from .schema import REQUIRED, SECTION_BY_NAME, SECTIONS, Section
+
+
+class CaseError(ValueError):
+    """A case file (or dict) that cannot be run; the message names file and key."""
+
+
+_NAME_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
+
+# One frozen dataclass per section, generated from the schema so the two cannot drift.
+_CLASSES = {
+    s.name: make_dataclass(s.name.title().replace("_", "") + "Config",
+                           [(k.name, object) for k in s.keys], frozen=True)
+    for s in SECTIONS
+}
+
+
+CaseConfig = make_dataclass(
+    "CaseConfig",
+    [("source", str), ("base_dir", object), ("raw", dict)]
+    + [(s.name, object) for s in SECTIONS],
+    frozen=True,
+)
+CaseConfig.__doc__ = ("A validated case: one attribute per schema section (tuples for [[arrays]]), "
+                      "plus `source` (file name or '<dict>'), `base_dir` and the `raw` dict.")
+
+
+def _where(section: Section, index: int | None, item: dict | None, key: str | None) -> str:
+    if section.array:
+        label = f"[[{section.name}]] #{index + 1}"
+        if item and isinstance(item.get("name"), str):
+            label += f" ('{item['name']}')"
+    else:
+        label = f"[{section.name}]"
+    return f"{label} {key}" if key else label
+
+
+class _Checker:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, where: str, expected: str, got=None, show_got: bool = True):
+        msg = f"{self.source}: {where}: expected {expected}"
+        if show_got:
+            msg += f", got {got!r}"
+        raise CaseError(msg)
+
+    @staticmethod
+    def _is_number(v) -> bool:
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+    def value(self, where: str, key, v, dim: int):
+        kind = key.kind
+        if kind == "name":
+            if not isinstance(v, str) or not _NAME_RE.match(v):
+                self.fail(where, "a name of letters, digits, '_' or '-'", v)
+            return v
+        if kind == "int":
+            if not isinstance(v, int) or isinstance(v, bool):
+                self.fail(where, "an integer", v)
+            if key.choices and v not in key.choices:
+                self.fail(where, "one of " + ", ".join(map(str, key.choices)), v)
+            return v
+        if kind in ("float", "pos_float", "nonneg_float"):
+            if not self._is_number(v):
+                self.fail(where, f"a number [{key.unit}]", v)
+            if kind == "pos_float" and not v > 0:
+                self.fail(where, f"a number > 0 [{key.unit}]", v)
+            if kind == "nonneg_float" and not v >= 0:
+                self.fail(where, f"a number >= 0 [{key.unit}]", v)
+            return float(v)
+        if kind == "bool":
+            if not isinstance(v, bool):
+                self.fail(where, "true or false", v)
+            return v
+        if kind == "choice":
+            if not isinstance(v, str) or v not in key.choices:
+                self.fail(where, "one of " + ", ".join(f"'{c}'" for c in key.choices), v)
+            return v
+        if kind == "vec":
+            if (not isinstance(v, list) or len(v) != dim
+                    or not all(self._is_number(c) for c in v)):
+                self.fail(where, f"a list of {dim} numbers [{key.unit}]", v)
+            return tuple(float(c) for c in v)
+        if kind == "vec_bool":
+            if not isinstance(v, list) or len(v) != dim or not all(isinstance(c, bool) for c in v):
+                self.fail(where, f"a list of {dim} booleans", v)
+            return tuple(v)
+        if kind == "points":
+            ok = isinstance(v, list) and all(
+                isinstance(p, list) and len(p) == dim and all(self._is_number(c) for c in p) for p in v)
+            if not ok:
+                self.fail(where, f"a list of [x, y] points [{key.unit}]", v)
+            return tuple(tuple(float(c) for c in p) for p in v)
+        raise AssertionError(kind)  # a schema kind without a checker
+
+    def table(self, section: Section, item, index: int | None, dim: int) -> dict:
+        where0 = _where(section, index, item if isinstance(item, dict) else None, None)
+        if not isinstance(item, dict):
+            self.fail(where0, "a table of keys", item)
+        shape = item.get("shape") if section.name == "walls" else None
+        out = {}
+        for name in item:
+            key = section.key(name)
+            if key is None:
+                known = ", ".join(k.name for k in section.keys)
+                self.fail(_where(section, index, item, name), f"no such key (known keys: {known})", show_got=False)
+            if key.shapes and shape in SECTION_BY_NAME["walls"].key("shape").choices and shape not in key.shapes:
+                self.fail(_where(section, index, item, name),
+                          f"a key that applies to shape '{shape}' (this one is for {', '.join(key.shapes)})",
+                          show_got=False)
+        for key in section.keys:
+            where = _where(section, index, item, key.name)
+            if key.name in item:
+                out[key.name] = self.value(where, key, item[key.name], dim)
+            elif key.default is REQUIRED and (not key.shapes or shape in key.shapes):
+                self.fail(where, f"this key to be set ({key.doc})", show_got=False)
+            else:
+                out[key.name] = key.default
+        return out
+
+
+def _lattice_counts(lo, hi, s0):
+    return [max(0, int(math.floor((b - a) / s0 + 1e-6))) for a, b in zip(lo, hi)]
+
+
+def validate(raw: dict, source: str = "<dict>", base_dir: Path | None = None) -> "CaseConfig":
+    """Check a case given as a dict (as parsed from TOML) and return a :class:`CaseConfig`."""
+    chk = _Checker(source)
+    if not isinstance(raw, dict):
+        chk.fail("top level", "a table of sections", raw)
+    for name in raw:
+        if name not in SECTION_BY_NAME:
+            known = ", ".join(s.name for s in SECTIONS)
+            chk.fail(f"[{name}]", f"no such section (known sections: {known})", show_got=False)
+    case_raw = raw.get("case")
+    if not isinstance(case_raw, dict):
+        chk.fail("[case]", "a [case] table with name, dimension, end_time, output_interval", case_raw)
+    dim_key = SECTION_BY_NAME["case"].key("dimension")
+    if "dimension" not in case_raw:
+        chk.fail("[case] dimension", "this key to be set (2 or 3)", show_got=False)
+    dim = chk.value("[case] dimension", dim_key, case_raw["dimension"], 2)
+
+    values = {}
+    for s in SECTIONS:
+        item = raw.get(s.name)
+        if s.array:
+            if item is None:
+                if s.required:
+                    chk.fail(f"[[{s.name}]]", "at least one entry", show_got=False)
+                item = []
+            if not isinstance(item, list):
+                chk.fail(f"[[{s.name}]]", "an array of tables ([[...]])", item)
+            values[s.name] = tuple(_CLASSES[s.name](**chk.table(s, it, i, dim)) for i, it in enumerate(item))
+        else:
+            if item is None:
+                if s.required:
+                    chk.fail(f"[{s.name}]", "this section to be present", show_got=False)
+                item = {}
+            values[s.name] = chk.table(s, item, None, dim)
+
+    _cross_check(chk, values, dim)
+    for s in SECTIONS:
+        if not s.array:
+            values[s.name] = _CLASSES[s.name](**values[s.name])
+    return CaseConfig(source=source, base_dir=base_dir or Path.cwd(), raw=copy.deepcopy(raw), **values)
+
+
+def _cross_check(chk: _Checker, v: dict, dim: int) -> None:
+    case, dom, method = v["case"], v["domain"], v["method"]
+    if case["history_interval"] is None:
+        case["history_interval"] = case["output_interval"]
+    lo, hi = dom["min"], dom["max"]
+    for a in range(dim):
+        if not hi[a] > lo[a]:
+            chk.fail("[domain] max", f"each component greater than [domain] min {list(lo)}", list(hi))
+    if dom["periodic"] is None:
+        dom["periodic"] = (False,) * dim
+    s0 = method["element_size"]
+    radius = method["kernel_distance_factor"] * s0
+    if method["kernel_distance_factor"] < 1.0:
+        chk.fail("[method] kernel_distance_factor", "a factor >= 1 (the support must reach the nearest neighbours)",
+                 method["kernel_distance_factor"])
+    for a in range(dim):
+        if hi[a] - lo[a] < s0:
+            chk.fail("[method] element_size", f"a spacing smaller than the domain extent along axis {a} "
+                                              f"({hi[a] - lo[a]:g} m)", s0)
+        if dom["periodic"][a] and (hi[a] - lo[a]) < 3 * radius:
+            chk.fail("[domain] periodic", f"a periodic axis at least 3 kernel radii long ({3 * radius:g} m) "
+                                          f"along axis {a}", list(dom["periodic"]))
+
+    blocks = v["fluid_blocks"]
+    sec = SECTION_BY_NAME["fluid_blocks"]
+    for i, b in enumerate(blocks):
+        where = _where(sec, i, None, None)
+        for a in range(dim):
+            if not b.max[a] > b.min[a]:
+                chk.fail(where + " max", f"each component greater than min {list(b.min)}", list(b.max))
+            tol = 1e-9 * (hi[a] - lo[a])
+            if b.min[a] < lo[a] - tol or b.max[a] > hi[a] + tol:
+                chk.fail(where + " min/max", f"a block inside the domain {list(lo)}..{list(hi)}",
+                         f"{list(b.min)}..{list(b.max)}")
+        if 0 in _lattice_counts(b.min, b.max, s0):
+            chk.fail(where + " min/max", f"a block at least one element_size ({s0:g} m) wide on every axis",
+                     f"{list(b.min)}..{list(b.max)}")
+        for j in range(i):
+            c = blocks[j]
+            if all(b.min[a] < c.max[a] - 1e-12 and c.min[a] < b.max[a] - 1e-12 for a in range(dim)):
+                chk.fail(where, f"a block that does not overlap fluid block #{j + 1}", show_got=False)
+
+    walls = v["walls"]
+    sec = SECTION_BY_NAME["walls"]
+    names = set()
+    for i, w in enumerate(walls):
+        where = _where(sec, i, {"name": w.name}, None)
+        if w.name in names:
+            chk.fail(where + " name", "a name not used by another wall", w.name)
+        names.add(w.name)
+        side = w.fluid_side
+        if w.shape in ("polygon", "polyline") and dim != 2:
+            chk.fail(where + " shape", "'box' or 'plane' in 3D (polygons and polylines are 2D)", w.shape)
+        if w.shape == "box":
+            for a in range(dim):
+                if not w.max[a] > w.min[a]:
+                    chk.fail(where + " max", f"each component greater than min {list(w.min)}", list(w.max))
+            side = side or "inside"
+        elif w.shape == "plane":
+            if math.sqrt(sum(c * c for c in w.normal)) == 0.0:
+                chk.fail(where + " normal", "a non-zero vector pointing to the fluid", list(w.normal))
+            side = side or "outside"
+            if side == "inside":
+                chk.fail(where + " fluid_side", "'outside' (the side the normal points to) or 'both' for a plane",
+                         side)
+        elif w.shape == "polygon":
+            if len(w.points) < 3:
+                chk.fail(where + " points", "at least 3 vertices for a polygon", [list(p) for p in w.points])
+            if side not in ("inside", "outside"):
+                chk.fail(where + " fluid_side", "'inside' (container) or 'outside' (obstacle) for a polygon", side)
+        elif w.shape == "polyline":
+            if len(w.points) < 2:
+                chk.fail(where + " points", "at least 2 vertices for a polyline", [list(p) for p in w.points])
+            side = side or "both"
+            if side != "both":
+                chk.fail(where + " fluid_side", "'both' for an open polyline", side)
+        if w.shape in ("polygon", "polyline"):
+            for p, q in zip(w.points, w.points[1:]):
+                if p == q:
+                    chk.fail(where + " points", "no two consecutive vertices equal", [list(p) for p in w.points])
+        if w.voxel_size is not None and w.voxel_size > s0:
+            chk.fail(where + " voxel_size", f"a voxel no larger than element_size ({s0:g} m)", w.voxel_size)
+        walls = walls[:i] + (_replace(w, fluid_side=side,
+                                      voxel_size=w.voxel_size or 0.5 * s0),) + walls[i + 1:]
+    v["walls"] = walls
+
+    sec = SECTION_BY_NAME["probes"]
+    names = set()
+    for i, p in enumerate(v["probes"]):
+        where = _where(sec, i, {"name": p.name}, None)
+        if p.name in names:
+            chk.fail(where + " name", "a name not used by another probe", p.name)
+        names.add(p.name)
+        if any(not lo[a] <= p.position[a] <= hi[a] for a in range(dim)):
+            chk.fail(where + " position", f"a point inside the domain {list(lo)}..{list(hi)}", list(p.position))
+
+
+def _replace(obj, **changes):
+    from dataclasses import replace
+
+    return replace(obj, **changes)
+
+
+def load(path: str | Path, overrides: list[str] | None = None) -> "CaseConfig":
+    """Read, override (``section.key=value`` strings) and validate a TOML case file."""
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"{path}: no such case file")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise CaseError(f"{path}: not a text file") from None
+    if overrides:
+        raw = apply_overrides(raw, overrides, str(path))
+    return validate(raw, str(path), path.resolve().parent)
+
+
+def _parse_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare word: taken as a string
+
+
+def apply_overrides(raw: dict, overrides: list[str], source: str = "<dict>") -> dict:
+    """Apply ``section.key=value`` (or ``walls.NAME.key=value`` / ``walls.INDEX.key=value``)."""
+    raw = copy.deepcopy(raw)
+    for item in overrides:
+        if "=" not in item:
+            raise CaseError(f"{source}: --set {item!r}: expected section.key=value")
+        path, text = item.split("=", 1)
+        parts = path.strip().split(".")
+        value = _parse_value(text.strip())
+        sec = SECTION_BY_NAME.get(parts[0])
+        if sec is None:
+            raise CaseError(f"{source}: --set {path}: no such section '{parts[0]}'")
+        if sec.array:
+            if len(parts) != 3:
+                raise CaseError(f"{source}: --set {path}: expected {parts[0]}.NAME_OR_INDEX.key=value")
+            items = raw.get(parts[0], [])
+            target = None
+            if parts[1].isdigit() and int(parts[1]) < len(items):
+                target = items[int(parts[1])]
+            else:
+                target = next((it for it in items if isinstance(it, dict) and it.get("name") == parts[1]), None)
+            if target is None:
+                raise CaseError(f"{source}: --set {path}: no {parts[0]} entry named or numbered '{parts[1]}'")
+            target[parts[2]] = value
+        else:
+            if len(parts) != 2:
+                raise CaseError(f"{source}: --set {path}: expected {parts[0]}.key=value")
+            raw.setdefault(parts[0], {})[parts[1]] = value
+    return raw
+
+
+def to_toml(raw: dict) -> str:
+    """Serialise a raw case dict back to TOML (for copying the effective case into the run)."""
+    def fmt(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, float):
+            return repr(v)
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(fmt(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {fmt(x)}" for k, x in v.items()) + " }"
+        return str(v)
+
+    lines = []
+    for name, sec in raw.items():
+        if isinstance(sec, list):
+            for item in sec:
+                lines.append(f"[[{name}]]")
+                lines += [f"{k} = {fmt(x)}" for k, x in item.items()]
+                lines.append("")
+        else:
+            lines.append(f"[{name}]")
+            lines += [f"{k} = {fmt(x)}" for k, x in sec.items()]
+            lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,253 @@
+"""Weakly compressible SPH: equation of state, continuity with density diffusion,
+momentum (pressure, laminar and artificial viscosity, gravity) and wall contact.
+
+Two neighbour loops per step (FLUID.md): the density rate, then the forces.
+
+- continuity: ``drho_i/dt = rho_i sum_j V_j v_ij . grad_i W_ij``
+- density diffusion (Molteni & Colagrossi 2009, hydrostatic correction of Fourtakas et
+  al. 2019): ``+ delta h c sum_j 2 (rho_j - rho_i - rho^H_ji) (x_ji . grad_i W_ij) /
+  (r^2 + eta^2) V_j`` with ``rho^H_ji`` the hydrostatic density difference of j over i
+- pressure: ``-sum_j m (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij``
+- laminar viscosity (Morris, Fox & Zhu 1997): ``sum_j m (mu_i + mu_j) (x_ij . grad_i W_ij)
+  v_ij / (rho_i rho_j (r^2 + eta^2))``
+- artificial viscosity (Monaghan 1992): ``-sum_j m Pi_ij grad_i W_ij``, ``Pi_ij = -alpha c
+  mu_ij / rho_bar``, ``mu_ij = h v_ij . x_ij / (r^2 + eta^2)`` for approaching pairs
+- walls: eq. (2-49)/(2-50), see :mod:`taichi_sph.walls.contact`
+
+``eta^2 = 0.01 h^2`` (named ``ETA2_FACTOR``) keeps the 1/r^2 terms finite; a pair closer
+than ``COINCIDENT_FACTOR * h`` is skipped (two elements on one point have no direction).
+"""
+
+
+import math
+
+import taichi as ti
+
+from .walls.contact import normal_force
+
+ETA2_FACTOR = 0.01  # eta^2 = 0.01 h^2, Monaghan (1992) / Morris et al. (1997)
+COINCIDENT_FACTOR = 1e-6  # pairs closer than this times h are skipped
+CONTACT_DENSITY_MARGIN = 1.05  # K of the time-step limit taken at 1.05 rho0
+CONTACT_STEP_FACTOR = 0.5  # dt <= 0.5 / (omega (1 + f_d)), omega = sqrt(K/m) of the wall spring
+FORCE_STEP_FACTOR = 0.25  # dt <= 0.25 sqrt(h / max|a|), Monaghan (1989)
+VISCOUS_STEP_FACTOR = 0.125  # dt <= 0.125 rho h^2 / mu, Morris et al. (1997)
+
+
+@ti.data_oriented
+class FluidModel:
+    def __init__(self, *, dim, state, grid, kernel, walls, real, rho0, mass, element_size,
+                 eos, tait_exponent, fluid, method, wall_configs):
+        self.dim = dim
+        self.state = state
+        self.grid = grid
+        self.kernel = kernel
+        self.walls = walls
+        self.rho0 = float(rho0)
+        self.mass = float(mass)
+        self.s0 = float(element_size)
+        self.h = kernel.h
+        self.eta2 = ETA2_FACTOR * self.h ** 2
+        self.r_min2 = (COINCIDENT_FACTOR * self.h) ** 2
+        self.eos = eos
+        self.gamma = float(tait_exponent)
+        self.n_walls = walls.n_walls
+        nw = max(1, self.n_walls)
+        # runtime parameters: changing them does not recompile any kernel
+        self.mu = ti.field(real, ())
+        self.c = ti.field(real, ())
+        self.delta = ti.field(real, ())
+        self.alpha = ti.field(real, ())
+        self.gravity = ti.Vector.field(dim, real, ())
+        self.wall_fk = ti.field(real, nw)
+        self.wall_fd = ti.field(real, nw)
+        self.wall_hn = ti.field(real, nw)
+        # per-wall loads of the last force evaluation: force on the wall [N] (2D: N/m)
+        self.wall_force = ti.Vector.field(dim, real, nw)
+        self.wall_contacts = ti.field(ti.i32, nw)
+        # per-step reductions
+        self.max_speed = ti.field(real, ())
+        self.max_accel = ti.field(real, ())
+        self.n_bad = ti.field(ti.i32, ())
+        self.set_parameters(fluid, method, wall_configs)
+
+    # --- parameters ---------------------------------------------------------------
+    def set_parameters(self, fluid, method, wall_configs):
+        self.mu[None] = fluid.viscosity
+        self.c[None] = fluid.sound_speed
+        self.delta[None] = method.delta_sph
+        self.alpha[None] = method.artificial_viscosity
+        self.gravity[None] = list(fluid.gravity)
+        for w, wc in enumerate(wall_configs):
+            self.wall_fk[w] = wc.stiffness_factor
+            self.wall_fd[w] = wc.damping_factor
+            self.wall_hn[w] = wc.normal_distance_factor * self.s0
+
+    # --- equation of state --------------------------------------------------------
+    @ti.func
+    def pressure(self, rho):
+        p = 0.0
+        c2 = self.c[None] ** 2
+        if ti.static(self.eos == "tait"):
+            p = self.rho0 * c2 / self.gamma * ((rho / self.rho0) ** self.gamma - 1.0)
+        else:
+            p = c2 * (rho - self.rho0)
+        return p
+
+    @ti.func
+    def hydrostatic_density_difference(self, xij):
+        """rho^H_j - rho^H_i for x_ij = x_i - x_j (Fourtakas et al. 2019)."""
+        dp = -self.rho0 * self.gravity[None].dot(xij)  # p^H_j - p^H_i
+        c2 = self.c[None] ** 2
+        drho = 0.0
+        if ti.static(self.eos == "tait"):
+            b = self.rho0 * c2 / self.gamma
+            drho = self.rho0 * (ti.max(1.0 + dp / b, 0.0) ** (1.0 / self.gamma) - 1.0)
+        else:
+            drho = dp / c2
+        return drho
+
+    # --- rates --------------------------------------------------------------------
+    @ti.func
+    def _density_pair(self, i, j, xij, r2, acc: ti.template()):
+        if r2 > self.r_min2:
+            st = self.state
+            r = ti.sqrt(r2)
+            gw = (self.kernel.dw(r) / r) * xij
+            rho_i = st.rho[i]
+            rho_j = st.rho[j]
+            vol_j = self.mass / rho_j
+            drho = rho_i * vol_j * (st.v[i] - st.v[j]).dot(gw)
+            psi = rho_j - rho_i - self.hydrostatic_density_difference(xij)
+            drho -= self.delta[None] * self.h * self.c[None] * 2.0 * psi * xij.dot(gw) / (r2 + self.eta2) * vol_j
+            acc[0] += drho
+
+    @ti.func
+    def _force_pair(self, i, j, xij, r2, acc: ti.template()):
+        if r2 > self.r_min2:
+            st = self.state
+            r = ti.sqrt(r2)
+            gw = (self.kernel.dw(r) / r) * xij
+            rho_i = st.rho[i]
+            rho_j = st.rho[j]
+            vij = st.v[i] - st.v[j]
+            inv = 1.0 / (r2 + self.eta2)
+            a = -self.mass * (st.p[i] / (rho_i * rho_i) + st.p[j] / (rho_j * rho_j)) * gw
+            a += self.mass * 2.0 * self.mu[None] * xij.dot(gw) * inv / (rho_i * rho_j) * vij
+            vx = vij.dot(xij)
+            if vx < 0.0:
+                mu_ij = self.h * vx * inv
+                a += self.mass * self.alpha[None] * self.c[None] * mu_ij / (0.5 * (rho_i + rho_j)) * gw
+            acc += a
+
+    @ti.func
+    def wall_force_on(self, i):
+        """Sum of wall contact forces on element i [N]; adds the reactions to the walls."""
+        st = self.state
+        f = ti.Vector.zero(float, self.dim)
+        rho_i = st.rho[i]
+        for w in range(self.n_walls):
+            d, n, hit = self.walls.sample(w, st.x[i])
+            if hit and d < self.wall_hn[w]:
+                k = self.wall_fk[w] * rho_i * self.c[None] ** 2 * self.s0 ** (self.dim - 2)
+                v_rel = st.v[i] - self.walls.velocity[w]
+                fw = normal_force(d, n, v_rel, self.mass, k, self.wall_fd[w], self.wall_hn[w])
+                f += fw
+                self.wall_force[w] -= fw
+                self.wall_contacts[w] += 1
+        return f
+
+    @ti.kernel
+    def compute_density_rate(self):
+        """drho/dt of every live element at the current positions and velocities."""
+        st = self.state
+        for i in range(st.n_active[None]):
+            acc = ti.Vector([0.0])
+            self.grid.for_each_neighbor(i, st.x[i], st.x, self._density_pair, acc)
+            st.drho[i] = acc[0]
+
+    @ti.kernel
+    def compute_acceleration(self):
+        """p from rho, then the acceleration of every live element and the wall loads."""
+        st = self.state
+        for i in range(st.n_active[None]):
+            st.p[i] = self.pressure(st.rho[i])
+        for w in range(self.n_walls):
+            self.wall_force[w] = ti.Vector.zero(float, self.dim)
+            self.wall_contacts[w] = 0
+        for i in range(st.n_active[None]):
+            a = ti.Vector.zero(float, self.dim)
+            self.grid.for_each_neighbor(i, st.x[i], st.x, self._force_pair, a)
+            if ti.static(self.n_walls > 0):
+                a += self.wall_force_on(i) / self.mass
+            st.a[i] = a + self.gravity[None]
+
+    # --- integration: kick-drift-kick, density drifted with the positions -----------
+    @ti.kernel
+    def kick_drift(self, dt: float):
+        """v(n+1/2) = v(n) + dt/2 a(n); x(n+1) = x(n) + dt v(n+1/2)."""
+        st = self.state
+        for i in range(st.n_active[None]):
+            st.v[i] += 0.5 * dt * st.a[i]
+            st.x[i] = self.grid.wrap(st.x[i] + dt * st.v[i])
+
+    @ti.kernel
+    def drift_density(self, dt: float):
+        """rho(n+1) = rho(n) + dt drho/dt(x(n+1), v(n+1/2))."""
+        st = self.state
+        for i in range(st.n_active[None]):
+            st.rho[i] += dt * st.drho[i]
+
+    @ti.kernel
+    def kick(self, dt: float):
+        """v(n+1) = v(n+1/2) + dt/2 a(n+1)."""
+        st = self.state
+        for i in range(st.n_active[None]):
+            st.v[i] += 0.5 * dt * st.a[i]
+
+    @ti.kernel
+    def next_time_step(self, time_step_factor: float, other_limit: float) -> float:
+        """Adaptive step [s] from the acoustic and body-force limits and `other_limit`
+        (viscous and wall-contact limits, which do not change during a run); -1 when
+        any element has a non-finite velocity, acceleration or density."""
+        st = self.state
+        self.max_speed[None] = 0.0
+        self.max_accel[None] = 0.0
+        self.n_bad[None] = 0
+        for i in range(st.n_active[None]):
+            vs = st.v[i].norm()
+            am = st.a[i].norm()
+            if not (vs < 1e30 and am < 1e30 and st.rho[i] > 0.0 and st.rho[i] < 1e30):
+                self.n_bad[None] += 1
+            else:
+                ti.atomic_max(self.max_speed[None], vs)
+                ti.atomic_max(self.max_accel[None], am)
+        dt = -1.0
+        if self.n_bad[None] == 0:
+            dt = time_step_factor * self.h / (self.c[None] + self.max_speed[None])
+            if self.max_accel[None] > 0.0:
+                dt = ti.min(dt, FORCE_STEP_FACTOR * ti.sqrt(self.h / self.max_accel[None]))
+            dt = ti.min(dt, other_limit)
+        return dt
+
+    # --- time step limits ---------------------------------------------------------
+    def contact_omega(self, wall_configs) -> float:
+        """Largest wall-spring angular frequency sqrt(K/m) times (1 + f_d) [1/s]."""
+        best = 0.0
+        for wc in wall_configs:
+            k = wc.stiffness_factor * CONTACT_DENSITY_MARGIN * self.rho0 * float(self.c[None]) ** 2 * self.s0 ** (self.dim - 2)
+            best = max(best, math.sqrt(k / self.mass) * (1.0 + wc.damping_factor))
+        return best
+
+    def time_step_limits(self, time_step_factor, max_speed, max_accel, wall_configs):
+        """The individual limits [s] as a dict (FLUID.md), for given max |v|, max |a|."""
+        c = float(self.c[None])
+        mu = float(self.mu[None])
+        lim = {"acoustic": time_step_factor * self.h / (c + max_speed)}
+        if mu > 0:
+            lim["viscous"] = VISCOUS_STEP_FACTOR * self.rho0 * self.h ** 2 / mu
+        if max_accel > 0:
+            lim["body_force"] = FORCE_STEP_FACTOR * math.sqrt(self.h / max_accel)
+        omega = self.contact_omega(wall_configs)
+        if omega > 0:
+            lim["wall_contact"] = CONTACT_STEP_FACTOR / omega
+        return lim

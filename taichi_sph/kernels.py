@@ -1,0 +1,84 @@
+"""Smoothing kernels W(r, h) and dW/dr as Taichi functions, for D = 2 and 3.
+
+Convention: ``grad_i W_ij = dW/dr(r_ij) * x_ij / r_ij`` with ``x_ij = x_i - x_j``.  On a
+lattice of volume V = s0^D the moments are
+
+    sum_j V W_ij = 1                       (zeroth moment)
+    sum_j V x_ij (x) grad_i W_ij = -I      (first gradient moment)
+
+Support radius R = kernel_distance_factor * s0 for every kernel; h = R / (support in h).
+"""
+
+
+import math
+
+import taichi as ti
+
+# name -> (support radius in units of h, normalisation sigma*h^D for D = 2, 3)
+KERNEL_TABLE = {
+    # Wendland (1995) C2; sigma from Dehnen & Aly (2012)
+    "wendland": (2.0, {2: 7.0 / (4.0 * math.pi), 3: 21.0 / (16.0 * math.pi)}),
+    # Monaghan & Lattanzio (1985) cubic B-spline
+    "cubic": (2.0, {2: 10.0 / (7.0 * math.pi), 3: 1.0 / math.pi}),
+    # Morris (1996) quintic spline
+    "quintic": (3.0, {2: 7.0 / (478.0 * math.pi), 3: 1.0 / (120.0 * math.pi)}),
+}
+
+
+@ti.data_oriented
+class SmoothingKernel:
+    """A kernel fixed at build time: name, dimension and support radius are constants."""
+
+    def __init__(self, name: str, dim: int, support_radius: float):
+        if name not in KERNEL_TABLE:
+            raise ValueError(f"unknown kernel {name!r}; choose from {sorted(KERNEL_TABLE)}")
+        support_q, sigmas = KERNEL_TABLE[name]
+        self.name = name
+        self.dim = dim
+        self.radius = float(support_radius)
+        self.h = self.radius / support_q
+        self.sigma = sigmas[dim] / self.h ** dim
+
+    @ti.func
+    def w(self, r):
+        """W(r) [1/m^D]."""
+        q = r / self.h
+        val = 0.0
+        if ti.static(self.name == "wendland"):
+            if q < 2.0:
+                t = 1.0 - 0.5 * q
+                val = self.sigma * t * t * t * t * (2.0 * q + 1.0)
+        elif ti.static(self.name == "cubic"):
+            if q < 1.0:
+                val = self.sigma * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+            elif q < 2.0:
+                t = 2.0 - q
+                val = self.sigma * 0.25 * t * t * t
+        else:
+            t3 = ti.max(3.0 - q, 0.0)
+            t2 = ti.max(2.0 - q, 0.0)
+            t1 = ti.max(1.0 - q, 0.0)
+            val = self.sigma * (t3 ** 5 - 6.0 * t2 ** 5 + 15.0 * t1 ** 5)
+        return val
+
+    @ti.func
+    def dw(self, r):
+        """dW/dr [1/m^(D+1)], <= 0."""
+        q = r / self.h
+        val = 0.0
+        if ti.static(self.name == "wendland"):
+            if q < 2.0:
+                t = 1.0 - 0.5 * q
+                val = -5.0 * self.sigma / self.h * q * t * t * t
+        elif ti.static(self.name == "cubic"):
+            if q < 1.0:
+                val = self.sigma / self.h * (-3.0 * q + 2.25 * q * q)
+            elif q < 2.0:
+                t = 2.0 - q
+                val = -0.75 * self.sigma / self.h * t * t
+        else:
+            t3 = ti.max(3.0 - q, 0.0)
+            t2 = ti.max(2.0 - q, 0.0)
+            t1 = ti.max(1.0 - q, 0.0)
+            val = -5.0 * self.sigma / self.h * (t3 ** 4 - 6.0 * t2 ** 4 + 15.0 * t1 ** 4)
+        return val

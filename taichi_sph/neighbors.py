@@ -1,0 +1,162 @@
+"""Uniform-grid neighbour search with a counting sort, rebuilt every step.
+
+Cells are at least one kernel radius wide, so the neighbours of a particle lie in its
+own cell and the 3^D around it.  Each rebuild bins the particles (an extra bucket takes
+the ones that left the domain), scans the counts, and reorders the particle fields by
+cell so that neighbours sit near each other in memory.  Periodic axes wrap both the
+cell indices and the pair displacement (minimum image); they need at least 3 cells.
+"""
+
+
+import math
+
+import taichi as ti
+
+SCAN_BLOCK = 256  # cells scanned serially per thread in the parallel prefix sum
+
+
+@ti.data_oriented
+class CellGrid:
+    def __init__(self, dim, lo, hi, radius, periodic, capacity):
+        self.dim = dim
+        self.lo = tuple(float(c) for c in lo)
+        self.hi = tuple(float(c) for c in hi)
+        self.length = tuple(b - a for a, b in zip(self.lo, self.hi))
+        self.periodic = tuple(bool(p) for p in periodic)
+        self.radius = float(radius)
+        self.radius2 = self.radius * self.radius
+        self.n = tuple(max(1, int(math.floor(L / self.radius))) for L in self.length)
+        for a in range(dim):
+            if self.periodic[a] and self.n[a] < 3:
+                raise ValueError(f"periodic axis {a} needs at least 3 cells of one kernel radius")
+        self.cell = tuple(L / n for L, n in zip(self.length, self.n))
+        self.num_cells = math.prod(self.n)
+        self.removed_bucket = self.num_cells
+        m = self.num_cells + 1
+        self.count = ti.field(ti.i32, m)
+        self.start = ti.field(ti.i32, m + 1)
+        self.n_blocks = (m + SCAN_BLOCK - 1) // SCAN_BLOCK
+        self.block_offset = ti.field(ti.i32, self.n_blocks)
+        self.running = ti.field(ti.i32, ())
+        self.cell_of = ti.field(ti.i32, capacity)
+        self.rank = ti.field(ti.i32, capacity)
+        self.dest = ti.field(ti.i32, capacity)
+        self.n_kept = ti.field(ti.i32, ())
+
+    def bytes_per_particle(self) -> int:
+        return 3 * 4
+
+    # --- geometry -----------------------------------------------------------------
+    @ti.func
+    def in_domain(self, x):
+        ok = True
+        for a in ti.static(range(self.dim)):
+            if not (x[a] >= self.lo[a] and x[a] < self.hi[a]):  # also false for NaN
+                ok = False
+        return ok
+
+    @ti.func
+    def wrap(self, x):
+        """Bring x back into the domain along periodic axes."""
+        y = x
+        for a in ti.static(range(self.dim)):
+            if ti.static(self.periodic[a]):
+                y[a] = self.lo[a] + (x[a] - self.lo[a]) - self.length[a] * ti.floor((x[a] - self.lo[a]) / self.length[a])
+                if y[a] >= self.hi[a]:  # rounding at the top edge
+                    y[a] -= self.length[a]
+        return y
+
+    @ti.func
+    def displacement(self, xi, xj):
+        """x_i - x_j with the minimum image along periodic axes."""
+        d = xi - xj
+        for a in ti.static(range(self.dim)):
+            if ti.static(self.periodic[a]):
+                d[a] -= self.length[a] * ti.round(d[a] / self.length[a])
+        return d
+
+    @ti.func
+    def cell_coord(self, x):
+        c = ti.Vector([0] * self.dim)
+        for a in ti.static(range(self.dim)):
+            c[a] = ti.min(ti.max(ti.cast(ti.floor((x[a] - self.lo[a]) / self.cell[a]), ti.i32), 0), self.n[a] - 1)
+        return c
+
+    @ti.func
+    def flat(self, c):
+        idx = c[self.dim - 1]
+        for a in ti.static(list(reversed(range(self.dim - 1)))):
+            idx = idx * self.n[a] + c[a]
+        return idx
+
+    # --- rebuild ------------------------------------------------------------------
+    @ti.kernel
+    def _bin(self, x: ti.template(), n: ti.template()):
+        for c in self.count:
+            self.count[c] = 0
+        for i in range(n[None]):
+            c = self.removed_bucket
+            if self.in_domain(x[i]):
+                c = self.flat(self.cell_coord(x[i]))
+            self.cell_of[i] = c
+            self.rank[i] = ti.atomic_add(self.count[c], 1)
+
+    @ti.kernel
+    def _scan(self, n: ti.template()):
+        m = self.num_cells + 1
+        for b in range(self.n_blocks):
+            s = 0
+            for k in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, m)):
+                self.start[k] = s
+                s += self.count[k]
+            self.block_offset[b] = s
+        self.running[None] = 0
+        ti.loop_config(serialize=True)
+        for b in range(self.n_blocks):
+            total = self.block_offset[b]
+            self.block_offset[b] = self.running[None]
+            self.running[None] += total
+        for k in range(m):
+            self.start[k] += self.block_offset[k // SCAN_BLOCK]
+        self.start[m] = self.running[None]
+        for i in range(n[None]):
+            self.dest[i] = self.start[self.cell_of[i]] + self.rank[i]
+        self.n_kept[None] = self.start[self.removed_bucket]
+
+    def rebuild(self, state) -> None:
+        """Bin, sort and reorder `state` by cell; drops particles outside the domain."""
+        self._bin(state.x, state.n_active)
+        self._scan(state.n_active)
+        self._permute(state)
+
+    def _permute(self, state):
+        state.permute_by(self.dest, self.n_kept)
+
+    # --- neighbour loop -----------------------------------------------------------
+    @ti.func
+    def for_each_neighbor(self, i, xi, x: ti.template(), fn: ti.template(), acc: ti.template()):
+        """Call fn(i, j, x_ij, r2, acc) for every particle j != i with |x_ij| < radius.
+
+        i = -1 for a point that is not a particle (a probe).  `acc` is passed by
+        reference, so fn accumulates into it.
+        """
+        ci = self.cell_coord(xi)
+        for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
+            cj = ci + off
+            valid = True
+            for a in ti.static(range(self.dim)):
+                if ti.static(self.periodic[a]):
+                    if cj[a] < 0:
+                        cj[a] += self.n[a]
+                    elif cj[a] >= self.n[a]:
+                        cj[a] -= self.n[a]
+                elif cj[a] < 0 or cj[a] >= self.n[a]:
+                    valid = False
+            if valid:
+                c = self.flat(cj)
+                for j in range(self.start[c], self.start[c + 1]):
+                    if j != i:
+                        xij = self.displacement(xi, x[j])
+                        r2 = xij.norm_sqr()
+                        if r2 < self.radius2:
+                            fn(i, j, xij, r2, acc)

@@ -1,0 +1,78 @@
+"""Point probes: Shepard-normalised SPH interpolation of pressure, density, velocity.
+
+    f(x) = sum_j V_j f_j W(x - x_j) / sum_j V_j W(x - x_j)
+
+A probe whose kernel sum is below ``EMPTY_SHEPARD`` (no fluid around it, e.g. above
+the free surface) reports NaN.
+"""
+
+
+import numpy as np
+import taichi as ti
+
+EMPTY_SHEPARD = 0.1  # sum_j V_j W_j below this: the probe is out of the fluid
+
+
+@ti.data_oriented
+class ProbeSet:
+    def __init__(self, dim, probe_configs, state, grid, kernel, mass, real):
+        self.dim = dim
+        self.configs = tuple(probe_configs)
+        self.n = len(self.configs)
+        self.state = state
+        self.grid = grid
+        self.kernel = kernel
+        self.mass = float(mass)
+        n = max(1, self.n)
+        self.position = ti.Vector.field(dim, real, n)
+        # [shepard sum, pressure, density, velocity...]
+        self.values = ti.Vector.field(3 + dim, real, n)
+        if self.n:
+            self.position.from_numpy(np.array([p.position for p in self.configs],
+                                              np.float32 if real == ti.f32 else np.float64))
+
+    @ti.func
+    def _pair(self, i, j, xij, r2, acc: ti.template()):
+        st = self.state
+        wv = self.kernel.w(ti.sqrt(r2)) * self.mass / st.rho[j]
+        acc[0] += wv
+        acc[1] += wv * st.p[j]
+        acc[2] += wv * st.rho[j]
+        for a in ti.static(range(self.dim)):
+            acc[3 + a] += wv * st.v[j][a]
+
+    @ti.kernel
+    def _sample(self):
+        for k in range(self.n):
+            acc = ti.Vector.zero(float, 3 + self.dim)
+            self.grid.for_each_neighbor(-1, self.position[k], self.state.x, self._pair, acc)
+            self.values[k] = acc
+
+    def sample(self) -> dict:
+        """{column name: value} for probes.csv."""
+        out = {}
+        if not self.n:
+            return out
+        self._sample()
+        vals = self.values.to_numpy()
+        for k, cfg in enumerate(self.configs):
+            s = vals[k, 0]
+            empty = not s > EMPTY_SHEPARD
+            norm = np.nan if empty else 1.0 / s
+            if cfg.quantity == "pressure":
+                out[cfg.name] = vals[k, 1] * norm
+            elif cfg.quantity == "density":
+                out[cfg.name] = vals[k, 2] * norm
+            else:
+                for a, axis in enumerate("xyz"[: self.dim]):
+                    out[f"{cfg.name}.{axis}"] = vals[k, 3 + a] * norm
+        return out
+
+    def columns(self) -> list[str]:
+        cols = []
+        for cfg in self.configs:
+            if cfg.quantity == "velocity":
+                cols += [f"{cfg.name}.{a}" for a in "xyz"[: self.dim]]
+            else:
+                cols.append(cfg.name)
+        return cols

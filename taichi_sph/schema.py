@@ -1,0 +1,171 @@
+"""The case-file schema: every key with its type, unit, default and meaning.
+
+This table is the single source of truth: :mod:`taichi_sph.config` validates against it
+and ``taichi-sph schema`` prints it as the Markdown reference in the README.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+REQUIRED = object()  # sentinel: the key has no default
+
+
+@dataclass(frozen=True)
+class Key:
+    name: str
+    kind: str  # see config._check_value for the kinds
+    default: object = REQUIRED
+    unit: str = "-"
+    doc: str = ""
+    choices: tuple = ()
+    shapes: tuple = ()  # walls only: the shapes this key applies to (empty: all)
+
+
+@dataclass(frozen=True)
+class Section:
+    name: str
+    doc: str
+    keys: tuple
+    array: bool = False  # [[name]] array of tables
+    required: bool = True
+    extra: dict = field(default_factory=dict)
+
+    def key(self, name: str) -> Key | None:
+        for k in self.keys:
+            if k.name == name:
+                return k
+        return None
+
+
+KERNELS = ("wendland", "cubic", "quintic")
+EOS = ("tait", "linear")
+BOUNDARY_TYPES = ("free_slip",)  # no-slip laws arrive with the wall-law issue
+WALL_SHAPES = ("box", "plane", "polygon", "polyline")
+FLUID_SIDES = ("inside", "outside", "both")
+PROBE_QUANTITIES = ("pressure", "velocity", "density")
+
+SECTIONS = (
+    Section("case", "What is run and for how long.", (
+        Key("name", "name", doc="Case name; the default output directory is `runs/<name>`."),
+        Key("dimension", "int", unit="-", doc="2 or 3.", choices=(2, 3)),
+        Key("end_time", "pos_float", unit="s", doc="Simulated time at which the run stops."),
+        Key("output_interval", "pos_float", unit="s", doc="Interval between particle frames (`frames/*.vtp`)."),
+        Key("history_interval", "pos_float", None, "s",
+            "Interval between rows of `probes.csv` and `walls.csv`; default `output_interval`."),
+    )),
+    Section("domain", "The box that holds the particles; an element leaving it is removed and counted.", (
+        Key("min", "vec", unit="m", doc="Lower corner."),
+        Key("max", "vec", unit="m", doc="Upper corner."),
+        Key("periodic", "vec_bool", None, "-",
+            "Per axis, whether the domain wraps around (channel flows); default all false."),
+    )),
+    Section("fluid", "One Newtonian fluid.", (
+        Key("density", "pos_float", unit="kg/m3", doc="Reference density rho0."),
+        Key("viscosity", "nonneg_float", unit="Pa s", doc="Dynamic viscosity mu (Morris et al. 1997 laminar term)."),
+        Key("sound_speed", "pos_float", unit="m/s",
+            doc="Artificial sound speed c; about 10x the largest expected velocity keeps Mach < 0.1."),
+        Key("gravity", "vec", unit="m/s2", doc="Body force per unit mass, e.g. [0, -9.81]."),
+        Key("equation_of_state", "choice", "tait", "-",
+            "`tait`: p = rho0 c^2/gamma ((rho/rho0)^gamma - 1); `linear`: p = c^2 (rho - rho0).", EOS),
+        Key("tait_exponent", "pos_float", 7.0, "-", "gamma of the Tait equation."),
+    )),
+    Section("method", "Discretisation and time stepping.", (
+        Key("element_size", "pos_float", unit="m", doc="Initial element spacing s0; element mass rho0 s0^D."),
+        Key("kernel", "choice", "wendland", "-", "Smoothing kernel.", KERNELS),
+        Key("kernel_distance_factor", "pos_float", 2.6, "-",
+            "Kernel support radius R = factor * s0; h = R/2 (wendland, cubic) or R/3 (quintic)."),
+        Key("time_step_factor", "pos_float", 0.25, "-", "C_t in dt = C_t h / (c + max|v|)."),
+        Key("fixed_time_step", "pos_float", None, "s", "Fixed time step; overrides the adaptive step when set."),
+        Key("delta_sph", "nonneg_float", 0.1, "-",
+            "Density diffusion coefficient delta (Molteni & Colagrossi 2009 with the hydrostatic correction "
+            "of Fourtakas et al. 2019); 0 switches it off."),
+        Key("artificial_viscosity", "nonneg_float", 0.0, "-",
+            "Monaghan (1992) artificial viscosity alpha; 0.01-0.1 for violent free-surface flows."),
+    )),
+    Section("output", "What the run writes besides `summary.json`.", (
+        Key("frames", "bool", True, "-", "Write particle frames `frames/frame_NNNNNN.vtp` and `particles.pvd`."),
+    ), required=False),
+    Section("fluid_blocks", "Regions filled with fluid at the start, on a lattice of spacing s0 "
+                            "(first layer s0/2 inside the block; lattice points closer than s0/2 to a wall are dropped).", (
+        Key("min", "vec", unit="m", doc="Lower corner of the block."),
+        Key("max", "vec", unit="m", doc="Upper corner of the block."),
+        Key("initial_velocity", "vec", None, "m/s", "Initial velocity; default zero."),
+        Key("hydrostatic", "bool", True, "-",
+            "Start with the hydrostatic density of a column whose free surface is the block's top "
+            "(along gravity), so that a resting fluid starts near equilibrium."),
+    ), array=True),
+    Section("walls", "Walls, each a surface voxelised into a distance grid and touched with the "
+                     "spring-dashpot contact of WALLS.md (2-49)/(2-50).", (
+        Key("name", "name", doc="Wall name; used for columns in `walls.csv`."),
+        Key("shape", "choice", unit="-", doc="Geometry kind.", choices=WALL_SHAPES),
+        Key("min", "vec", unit="m", doc="Lower corner.", shapes=("box",)),
+        Key("max", "vec", unit="m", doc="Upper corner.", shapes=("box",)),
+        Key("point", "vec", unit="m", doc="A point on the plane.", shapes=("plane",)),
+        Key("normal", "vec", unit="-", doc="Plane normal, pointing to the fluid (any length > 0).", shapes=("plane",)),
+        Key("points", "points", unit="m",
+            doc="2D only: vertices [[x, y], ...]; a polygon is closed automatically, a polyline is open.",
+            shapes=("polygon", "polyline")),
+        Key("fluid_side", "choice", None, "-",
+            "Side(s) the fluid is on. box: default `inside` (a tank); plane: `outside` = the normal side "
+            "(default) or `both`; polygon: required, `inside` or `outside`; polyline: `both` only. "
+            "On a closed side an element that got through is pushed back.", FLUID_SIDES),
+        Key("boundary_type", "choice", "free_slip", "-", "Tangential law; `free_slip` only for now.", BOUNDARY_TYPES),
+        Key("stiffness_factor", "pos_float", 0.5, "-", "f_k in K = f_k rho c^2 s0^(D-2), eq. (2-50)."),
+        Key("damping_factor", "nonneg_float", 0.0, "-",
+            "f_d: damping as a fraction of critical, C = f_d 2 sqrt(m K), eq. (2-49)."),
+        Key("normal_distance_factor", "pos_float", 0.5, "-", "f_n: the normal force acts while d < f_n s0."),
+        Key("tangential_distance_factor", "pos_float", 1.0, "-",
+            "f_t: the tangential force acts while d < f_t s0 (no effect with free slip)."),
+        Key("voxel_size", "pos_float", None, "m", "Voxel size of the wall's distance grid; default s0/2."),
+    ), array=True, required=False),
+    Section("probes", "Points where the fluid is sampled (Shepard-normalised SPH interpolation) "
+                      "every `history_interval` into `probes.csv`.", (
+        Key("name", "name", doc="Probe name; column prefix in `probes.csv`."),
+        Key("position", "vec", unit="m", doc="Probe position."),
+        Key("quantity", "choice", unit="-", doc="`pressure` [Pa], `velocity` [m/s] (one column per axis), "
+                                                "`density` [kg/m3].", choices=PROBE_QUANTITIES),
+    ), array=True, required=False),
+)
+
+SECTION_BY_NAME = {s.name: s for s in SECTIONS}
+
+KIND_TEXT = {
+    "name": "string (letters, digits, `_`, `-`)",
+    "int": "integer",
+    "pos_float": "number > 0",
+    "nonneg_float": "number >= 0",
+    "float": "number",
+    "bool": "true/false",
+    "choice": "string",
+    "vec": "list of D numbers",
+    "vec_bool": "list of D booleans",
+    "points": "list of [x, y] pairs",
+}
+
+
+def markdown() -> str:
+    """The schema as Markdown tables (for the README and `taichi-sph schema`)."""
+    out = []
+    for s in SECTIONS:
+        head = f"[[{s.name}]]" if s.array else f"[{s.name}]"
+        opt = "" if s.required else " (optional)"
+        out.append(f"#### `{head}`{opt}\n\n{s.doc}\n")
+        out.append("| key | type | unit | default | meaning |")
+        out.append("|---|---|---|---|---|")
+        for k in s.keys:
+            if k.default is REQUIRED:
+                default = "required"
+            elif k.default is None:
+                default = "see meaning"
+            else:
+                default = f"`{str(k.default).lower() if isinstance(k.default, bool) else k.default}`"
+            kind = KIND_TEXT[k.kind]
+            if k.choices:
+                kind += ": " + ", ".join(f"`{c}`" for c in k.choices)
+            doc = k.doc
+            if k.shapes:
+                doc = f"({'/'.join(k.shapes)}) " + doc
+            out.append(f"| `{k.name}` | {kind} | {k.unit} | {default} | {doc} |")
+        out.append("")
+    return "\n".join(out)

@@ -1,0 +1,68 @@
+"""Initial particles: fluid blocks filled on a lattice of spacing s0.
+
+The first layer sits s0/2 inside each block face, so a block that touches a wall starts
+with its elements s0/2 from it (WALLS.md: in contact equilibrium with f_n = 0.5).
+Lattice points closer than s0/2 to a wall, or on a wall's solid side, are dropped.
+With ``hydrostatic = true`` the density follows the hydrostatic pressure of a column
+whose free surface is the top of the block (along gravity), inverted through the EOS.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+WALL_CLEARANCE = 0.5  # lattice points kept at >= 0.5 s0 from every wall
+CLEARANCE_TOLERANCE = 1e-6  # relative to s0: a point exactly s0/2 away is kept
+
+
+def lattice(lo, hi, s0):
+    counts = [max(1, int(np.floor((b - a) / s0 + 1e-6))) for a, b in zip(lo, hi)]
+    axes = [a + s0 * (np.arange(n) + 0.5) for a, n in zip(lo, counts)]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.stack([m.ravel() for m in mesh], axis=1)
+
+
+def fluid_distance(shape, side, pts):
+    """Distance of points from a wall on its fluid side (< 0 on a solid side) [m]."""
+    _, phi = shape.closest(pts)
+    if side == "outside":
+        return phi
+    if side == "inside":
+        return -phi
+    return np.abs(phi)
+
+
+def density_from_pressure(p, rho0, c, eos, gamma):
+    if eos == "tait":
+        b = rho0 * c * c / gamma
+        return rho0 * np.power(1.0 + p / b, 1.0 / gamma)
+    return rho0 + p / (c * c)
+
+
+def seed(config, shapes):
+    """(positions, velocities, densities) as float64 arrays."""
+    dim = config.case.dimension
+    s0 = config.method.element_size
+    fl = config.fluid
+    g = np.asarray(fl.gravity, float)
+    gnorm = np.linalg.norm(g)
+    xs, vs, rs = [], [], []
+    for block in config.fluid_blocks:
+        pts = lattice(block.min, block.max, s0)
+        keep = np.ones(len(pts), bool)
+        for shape, wall in zip(shapes, config.walls):
+            d = fluid_distance(shape, wall.fluid_side, pts)
+            keep &= d >= (WALL_CLEARANCE - CLEARANCE_TOLERANCE) * s0
+        pts = pts[keep]
+        rho = np.full(len(pts), fl.density)
+        if block.hydrostatic and gnorm > 0 and len(pts):
+            up = -g / gnorm
+            corners = np.array(np.meshgrid(*zip(block.min, block.max), indexing="ij")).reshape(dim, -1).T
+            top = np.max(corners @ up)
+            p = fl.density * gnorm * (top - pts @ up)
+            rho = density_from_pressure(p, fl.density, fl.sound_speed, fl.equation_of_state, fl.tait_exponent)
+        v0 = np.zeros(dim) if block.initial_velocity is None else np.asarray(block.initial_velocity, float)
+        xs.append(pts)
+        vs.append(np.tile(v0, (len(pts), 1)))
+        rs.append(rho)
+    return np.concatenate(xs), np.concatenate(vs), np.concatenate(rs)

@@ -1,0 +1,286 @@
+"""A simulation built from a validated case: the Python API the CLI and tests use.
+
+    sim = Simulation.from_file("cases/dam_break_2d.toml", arch="cpu")
+    sim.run(until=0.5)
+    x = sim.positions()            # (N, D) numpy, metres
+    sim.wall_forces()["tank"]      # force on the wall [N] (2D: N per m depth)
+    sim.set("fluid.viscosity", 1e-3); sim.run(until=1.0)
+
+``step()`` never prints; progress and files are the runner's business.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import backend
+from .config import CaseError, apply_overrides, load, validate
+from .fluid import FluidModel
+from .kernels import SmoothingKernel
+from .neighbors import CellGrid
+from .probes import ProbeSet
+from .seeding import seed
+from .state import ParticleState
+from .walls.field import WallSet
+from .walls.geometry import make_shape
+from .walls.sdf import grid_extent, voxelise
+
+VOXEL_MARGIN_CELLS = 2  # extra voxels around a wall's grid beyond the contact/kernel range
+
+# keys that `set()` may change on a built simulation (no recompilation, no reallocation)
+RUNTIME_KEYS = {
+    ("case", "end_time"), ("case", "output_interval"), ("case", "history_interval"),
+    ("fluid", "viscosity"), ("fluid", "sound_speed"), ("fluid", "gravity"),
+    ("method", "delta_sph"), ("method", "artificial_viscosity"), ("method", "time_step_factor"),
+    ("method", "fixed_time_step"),
+    ("walls", "stiffness_factor"), ("walls", "damping_factor"), ("walls", "normal_distance_factor"),
+    ("walls", "tangential_distance_factor"),
+}
+
+
+class SimulationError(RuntimeError):
+    """The run cannot go on (non-finite values, every element lost)."""
+
+
+class Simulation:
+    def __init__(self, config, arch: str = "auto", precision: str = "f32"):
+        self.backend = backend.init(arch, precision)
+        self._generation = backend.generation()
+        self.config = config
+        cfg = config
+        dim = cfg.case.dimension
+        self.dim = dim
+        real = backend.real_dtype()
+        s0 = cfg.method.element_size
+        self.element_size = s0
+        self.mass = cfg.fluid.density * s0 ** dim  # [kg] (2D: kg per m depth)
+
+        self.shapes = [make_shape(w) for w in cfg.walls]
+        x0, v0, rho0 = seed(cfg, self.shapes)
+        if len(x0) == 0:
+            raise CaseError(f"{cfg.source}: [[fluid_blocks]]: expected blocks that hold fluid, "
+                            f"but every lattice point lies within s0/2 of a wall")
+        self.n_initial = len(x0)
+
+        self.kernel = SmoothingKernel(cfg.method.kernel, dim, cfg.method.kernel_distance_factor * s0)
+        reach = max([self.kernel.radius] + [max(w.normal_distance_factor, w.tangential_distance_factor) * s0
+                                             for w in cfg.walls])
+        self.voxel_grids = []
+        for shape, w in zip(self.shapes, cfg.walls):
+            margin = reach + VOXEL_MARGIN_CELLS * w.voxel_size
+            lo, hi = grid_extent(shape, cfg.domain.min, cfg.domain.max, margin)
+            self.voxel_grids.append(voxelise(shape, lo, hi, w.voxel_size))
+
+        self.state = ParticleState(dim, self.n_initial, real)
+        self.grid = CellGrid(dim, cfg.domain.min, cfg.domain.max, self.kernel.radius,
+                             cfg.domain.periodic, self.n_initial)
+        self.walls = WallSet(dim, self.voxel_grids, [w.fluid_side for w in cfg.walls], real)
+        self.fluid = FluidModel(dim=dim, state=self.state, grid=self.grid, kernel=self.kernel,
+                                walls=self.walls, real=real, rho0=cfg.fluid.density, mass=self.mass,
+                                element_size=s0, eos=cfg.fluid.equation_of_state,
+                                tait_exponent=cfg.fluid.tait_exponent, fluid=cfg.fluid,
+                                method=cfg.method, wall_configs=cfg.walls)
+        self.probes = ProbeSet(dim, cfg.probes, self.state, self.grid, self.kernel, self.mass, real)
+
+        npr = backend.numpy_real()
+        self.state.x.from_numpy(x0.astype(npr))
+        self.state.v.from_numpy(v0.astype(npr))
+        self.state.rho.from_numpy(rho0.astype(npr))
+        self.state.n_active[None] = self.n_initial
+
+        self.time = 0.0  # simulated time [s]
+        self.steps = 0
+        self.last_dt = 0.0
+        self._update_static_limit()
+        self.grid.rebuild(self.state)
+        self.fluid.compute_acceleration()
+        self._dt = self._next_dt()
+
+    # --- construction -------------------------------------------------------------
+    @classmethod
+    def from_file(cls, path, overrides=None, **kwargs):
+        """Build from a TOML case file; `overrides` are ``section.key=value`` strings."""
+        return cls(load(path, overrides), **kwargs)
+
+    @classmethod
+    def from_dict(cls, raw: dict, base_dir=None, **kwargs):
+        return cls(validate(raw, "<dict>", Path(base_dir) if base_dir else None), **kwargs)
+
+    def _check_alive(self):
+        if backend.generation() != self._generation:
+            raise RuntimeError("Taichi was re-initialised (another arch or precision) after this simulation "
+                               "was built; build it again")
+
+    # --- stepping -----------------------------------------------------------------
+    def _update_static_limit(self):
+        lim = self.fluid.time_step_limits(self.config.method.time_step_factor, 0.0, 0.0, self.config.walls)
+        self._static_limit = min(v for k, v in lim.items() if k in ("viscous", "wall_contact")) \
+            if any(k in lim for k in ("viscous", "wall_contact")) else math.inf
+
+    def _next_dt(self) -> float:
+        m = self.config.method
+        dt = self.fluid.next_time_step(m.time_step_factor, min(self._static_limit, 1e30))
+        if not dt > 0:
+            n_bad = int(self.fluid.n_bad[None])
+            raise SimulationError(f"non-finite velocity, acceleration or density in {n_bad} element(s) "
+                                  f"at t = {self.time:.6g} s (step {self.steps})")
+        return m.fixed_time_step if m.fixed_time_step is not None else dt
+
+    @property
+    def time_step(self) -> float:
+        """The step [s] the next call to step() takes (before clipping)."""
+        return self._dt
+
+    def step(self, max_dt: float | None = None) -> float:
+        """Advance one step; return the step taken [s].
+
+        Kick-drift-kick (Stormer-Verlet) with the density as a coordinate: positions
+        and density drift with the half-step velocity, so pressure and positions stay
+        in step (a density lagging half a step behind the positions drives the
+        acoustic modes unstable).
+        """
+        self._check_alive()
+        dt = self._dt if max_dt is None else min(self._dt, max_dt)
+        self.fluid.kick_drift(dt)
+        self.grid.rebuild(self.state)
+        if self.state.n_active[None] == 0:
+            raise SimulationError(f"every element has left the domain at t = {self.time:.6g} s")
+        self.fluid.compute_density_rate()
+        self.fluid.drift_density(dt)
+        self.fluid.compute_acceleration()
+        self.fluid.kick(dt)
+        self.time += dt
+        self.steps += 1
+        self.last_dt = dt
+        self._dt = self._next_dt()
+        return dt
+
+    def run(self, until: float, callback=None) -> None:
+        """Step until the simulated time reaches `until` [s] (landing on it exactly).
+
+        callback(sim) is called after each step; returning True stops the run.
+        """
+        while self.time < until * (1 - 1e-12):
+            remaining = until - self.time
+            # avoid a sliver of a step at the end: split the last two evenly
+            max_dt = remaining if remaining < 2 * self._dt else None
+            if max_dt is not None and remaining > self._dt:
+                max_dt = 0.5 * remaining
+            self.step(max_dt)
+            if callback is not None and callback(self):
+                break
+
+    # --- parameters ---------------------------------------------------------------
+    def set(self, key: str, value) -> None:
+        """Change a parameter between steps, e.g. ``set("fluid.viscosity", 1e-3)``.
+
+        Only the keys in RUNTIME_KEYS can change on a built simulation; the change is
+        validated like a case file.
+        """
+        parts = key.split(".")
+        section, name = parts[0], parts[-1]
+        if (section, name) not in RUNTIME_KEYS:
+            allowed = ", ".join(sorted(f"{s}.{k}" for s, k in RUNTIME_KEYS))
+            raise CaseError(f"{self.config.source}: {key}: cannot change on a built simulation "
+                            f"(rebuild it); changeable keys: {allowed}")
+        text = _toml_literal(value)
+        raw = apply_overrides(self.config.raw, [f"{key}={text}"], self.config.source)
+        new = validate(raw, self.config.source, self.config.base_dir)
+        self.config = new
+        self.fluid.set_parameters(new.fluid, new.method, new.walls)
+        self._update_static_limit()
+        self._dt = self._next_dt()
+
+    # --- read-out -----------------------------------------------------------------
+    @property
+    def n_particles(self) -> int:
+        return int(self.state.n_active[None])
+
+    @property
+    def n_lost(self) -> int:
+        return self.n_initial - self.n_particles
+
+    def positions(self) -> np.ndarray:
+        """(N, D) positions [m] of the live elements (cell order, changes every step)."""
+        return self.state.to_numpy("x")
+
+    def velocities(self) -> np.ndarray:
+        return self.state.to_numpy("v")
+
+    def densities(self) -> np.ndarray:
+        return self.state.to_numpy("rho")
+
+    def pressures(self) -> np.ndarray:
+        return self.state.to_numpy("p")
+
+    def accelerations(self) -> np.ndarray:
+        return self.state.to_numpy("a")
+
+    def wall_forces(self) -> dict:
+        """{wall name: force on the wall [N] (2D: N per m depth)} from the last step."""
+        f = self.fluid.wall_force.to_numpy()
+        return {w.name: f[k].astype(float) for k, w in enumerate(self.config.walls)}
+
+    def wall_contacts(self) -> dict:
+        c = self.fluid.wall_contacts.to_numpy()
+        return {w.name: int(c[k]) for k, w in enumerate(self.config.walls)}
+
+    def probe_values(self) -> dict:
+        return self.probes.sample()
+
+    def total_mass(self) -> float:
+        return self.mass * self.n_particles
+
+    def info(self) -> dict:
+        """Derived numbers of the case (what `taichi-sph info` prints)."""
+        cfg = self.config
+        real_bytes = 4 if backend.precision() == "f32" else 8
+        lim = self.fluid.time_step_limits(cfg.method.time_step_factor, 0.0, float(np.linalg.norm(cfg.fluid.gravity)),
+                                          cfg.walls)
+        k_walls = {w.name: self.wall_stiffness(w.name) for w in cfg.walls}
+        particle_bytes = self.state.bytes_per_particle(real_bytes) + self.grid.bytes_per_particle()
+        return {
+            "case": cfg.case.name,
+            "dimension": self.dim,
+            "backend": self.backend,
+            "precision": backend.precision(),
+            "particles": self.n_initial,
+            "element_size_m": self.element_size,
+            "element_mass_kg": self.mass,
+            "kernel": cfg.method.kernel,
+            "smoothing_length_m": self.kernel.h,
+            "kernel_radius_m": self.kernel.radius,
+            "cells": list(self.grid.n),
+            "time_step_limits_s": lim,
+            "time_step_s": cfg.method.fixed_time_step or min(lim.values()),
+            "fixed_time_step": cfg.method.fixed_time_step is not None,
+            "wall_stiffness": k_walls,
+            "wall_voxels": {w.name: list(g.shape) for w, g in zip(cfg.walls, self.voxel_grids)},
+            "memory_bytes": {
+                "particles": particle_bytes * self.n_initial,
+                "per_particle": particle_bytes,
+                "cells": (2 * self.grid.num_cells + 3) * 4,
+                "walls": self.walls.bytes(real_bytes),
+            },
+        }
+
+    def wall_stiffness(self, name: str) -> float:
+        """K of eq. (2-50) at the reference density [N/m (3D), N/m per m (2D)]."""
+        from .walls.contact import stiffness
+
+        w = next(w for w in self.config.walls if w.name == name)
+        return stiffness(w.stiffness_factor, self.config.fluid.density, self.config.fluid.sound_speed,
+                         self.element_size, self.dim)
+
+
+def _toml_literal(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value + '"'
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_literal(v) for v in value) + "]"
+    return repr(float(value)) if isinstance(value, (float, np.floating)) else str(value)

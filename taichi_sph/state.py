@@ -1,0 +1,62 @@
+"""Particle state: Taichi structure-of-arrays fields, allocated once at build.
+
+Capacity is the initial particle count; the live particles are the first
+``n_active[None]`` entries.  Removed particles are sorted past the end by the
+neighbour grid and dropped.
+"""
+
+
+import taichi as ti
+
+
+@ti.data_oriented
+class ParticleState:
+    """Fields (index = particle, after each sort in cell order):
+
+    - ``x``    position [m], vector(D)
+    - ``v``    velocity [m/s], vector(D)
+    - ``a``    acceleration from the last force evaluation [m/s^2], vector(D)
+    - ``rho``  density [kg/m^3]
+    - ``drho`` density rate from the last force evaluation [kg/(m^3 s)]
+    - ``p``    pressure from the equation of state [Pa]
+    """
+
+    def __init__(self, dim: int, capacity: int, real):
+        self.dim = dim
+        self.capacity = capacity
+        self.x = ti.Vector.field(dim, real, capacity)
+        self.v = ti.Vector.field(dim, real, capacity)
+        self.a = ti.Vector.field(dim, real, capacity)
+        self.rho = ti.field(real, capacity)
+        self.drho = ti.field(real, capacity)
+        self.p = ti.field(real, capacity)
+        self.n_active = ti.field(ti.i32, ())
+        # fields carried through a reorder; p is recomputed from rho after each sort
+        self.vector_fields = [self.x, self.v, self.a]
+        self.scalar_fields = [self.rho, self.drho]
+        self._vec_tmp = ti.Vector.field(dim, real, capacity)
+        self._scl_tmp = ti.field(real, capacity)
+
+    def bytes_per_particle(self, real_bytes: int) -> int:
+        vec = 3 + 1  # x, v, a + scratch
+        scl = 3 + 1  # rho, drho, p + scratch
+        return real_bytes * (vec * self.dim + scl)
+
+    @ti.kernel
+    def permute_by(self, dest: ti.template(), n_new: ti.template()):
+        """Move particle i to dest[i] in every carried field; keep the first n_new[None]."""
+        for f in ti.static(self.vector_fields):
+            for i in range(self.n_active[None]):
+                self._vec_tmp[dest[i]] = f[i]
+            for i in range(n_new[None]):
+                f[i] = self._vec_tmp[i]
+        for f in ti.static(self.scalar_fields):
+            for i in range(self.n_active[None]):
+                self._scl_tmp[dest[i]] = f[i]
+            for i in range(n_new[None]):
+                f[i] = self._scl_tmp[i]
+        self.n_active[None] = n_new[None]
+
+    def to_numpy(self, name: str):
+        n = int(self.n_active[None])
+        return getattr(self, name).to_numpy()[:n]
