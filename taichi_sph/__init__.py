@@ -1,10 +1,19 @@
 """taichi-sph: weakly compressible SPH in Taichi with DEM-style walls.
 
 Importing the package does not initialise Taichi; building a :class:`Simulation`
-(or calling :func:`taichi_sph.backend.init`) does.
+(or calling :func:`taichi_sph.backend.init`) does.  Taichi itself is imported only
+when ``Simulation`` or ``SimulationError`` is first used, so the config, schema and
+output modules (and ``taichi-sph schema``) load quickly.
 """
 
 from .config import CaseError, load, validate  # noqa: F401
-from .simulation import Simulation, SimulationError  # noqa: F401
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name):
+    if name in ("Simulation", "SimulationError"):
+        from . import simulation
+
+        return getattr(simulation, name)
+    raise AttributeError(f"module 'taichi_sph' has no attribute {name!r}")

@@ -145,8 +145,9 @@ class FluidModel:
         st = self.state
         f = ti.Vector.zero(float, self.dim)
         rho_i = st.rho[i]
-        for w in range(self.n_walls):
-            d, n, hit = self.walls.sample(w, st.x[i])
+        for surface in range(self.walls.n_surfaces):
+            w = self.walls.owner[surface]
+            d, n, hit = self.walls.sample(surface, st.x[i])
             if hit and d < self.wall_hn[w]:
                 k = self.wall_fk[w] * rho_i * self.c[None] ** 2 * self.s0 ** (self.dim - 2)
                 v_rel = st.v[i] - self.walls.velocity[w]
@@ -177,7 +178,7 @@ class FluidModel:
         for i in range(st.n_active[None]):
             a = ti.Vector.zero(float, self.dim)
             self.grid.for_each_neighbor(i, st.x[i], st.x, self._force_pair, a)
-            if ti.static(self.n_walls > 0):
+            if ti.static(self.walls.n_surfaces > 0):
                 a += self.wall_force_on(i) / self.mass
             st.a[i] = a + self.gravity[None]
 

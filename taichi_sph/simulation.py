@@ -25,7 +25,7 @@ from .probes import ProbeSet
 from .seeding import seed
 from .state import ParticleState
 from .walls.field import WallSet
-from .walls.geometry import make_shape
+from .walls.geometry import contact_surfaces, make_shape
 from .walls.sdf import grid_extent, voxelise
 
 VOXEL_MARGIN_CELLS = 2  # extra voxels around a wall's grid beyond the contact/kernel range
@@ -68,16 +68,19 @@ class Simulation:
         self.kernel = SmoothingKernel(cfg.method.kernel, dim, cfg.method.kernel_distance_factor * s0)
         reach = max([self.kernel.radius] + [max(w.normal_distance_factor, w.tangential_distance_factor) * s0
                                              for w in cfg.walls])
-        self.voxel_grids = []
-        for shape, w in zip(self.shapes, cfg.walls):
+        self.voxel_grids, sides, owners = [], [], []
+        for k, w in enumerate(cfg.walls):
             margin = reach + VOXEL_MARGIN_CELLS * w.voxel_size
-            lo, hi = grid_extent(shape, cfg.domain.min, cfg.domain.max, margin)
-            self.voxel_grids.append(voxelise(shape, lo, hi, w.voxel_size))
+            for shape, side in contact_surfaces(w):
+                lo, hi = grid_extent(shape, cfg.domain.min, cfg.domain.max, margin)
+                self.voxel_grids.append(voxelise(shape, lo, hi, w.voxel_size))
+                sides.append(side)
+                owners.append(k)
 
         self.state = ParticleState(dim, self.n_initial, real)
         self.grid = CellGrid(dim, cfg.domain.min, cfg.domain.max, self.kernel.radius,
                              cfg.domain.periodic, self.n_initial)
-        self.walls = WallSet(dim, self.voxel_grids, [w.fluid_side for w in cfg.walls], real)
+        self.walls = WallSet(dim, self.voxel_grids, sides, owners, len(cfg.walls), real)
         self.fluid = FluidModel(dim=dim, state=self.state, grid=self.grid, kernel=self.kernel,
                                 walls=self.walls, real=real, rho0=cfg.fluid.density, mass=self.mass,
                                 element_size=s0, eos=cfg.fluid.equation_of_state,
@@ -258,7 +261,8 @@ class Simulation:
             "time_step_s": cfg.method.fixed_time_step or min(lim.values()),
             "fixed_time_step": cfg.method.fixed_time_step is not None,
             "wall_stiffness": k_walls,
-            "wall_voxels": {w.name: list(g.shape) for w, g in zip(cfg.walls, self.voxel_grids)},
+            "wall_voxels": {w.name: int(sum(g.n_nodes for g, o in zip(self.voxel_grids, self.walls.owner.to_numpy()) if o == k))
+                            for k, w in enumerate(cfg.walls)},
             "memory_bytes": {
                 "particles": particle_bytes * self.n_initial,
                 "per_particle": particle_bytes,

@@ -15,10 +15,12 @@ MIN_OFFSET = 1e-9  # [m] an element this close to the surface has no defined nor
 
 @ti.data_oriented
 class WallSet:
-    def __init__(self, dim: int, grids: list, sides: list[str], real):
+    def __init__(self, dim: int, grids: list, sides: list[str], owners: list[int], n_walls: int, real):
+        """One entry per contact surface: its grid, fluid side and owning wall."""
         self.dim = dim
-        self.n_walls = len(grids)
-        nw = max(1, self.n_walls)
+        self.n_surfaces = len(grids)
+        self.n_walls = n_walls
+        nw = max(1, self.n_surfaces)
         total = max(1, sum(g.n_nodes for g in grids))
         self.total_nodes = total
         self.phi = ti.field(real, total)
@@ -28,10 +30,11 @@ class WallSet:
         self.nodes = ti.Vector.field(dim, ti.i32, nw)
         self.first = ti.field(ti.i32, nw)
         self.side = ti.field(ti.i32, nw)
-        # rigid pose of the wall's frame (moving walls slot in here): x_wall = x - shift
-        self.shift = ti.Vector.field(dim, real, nw)
-        self.velocity = ti.Vector.field(dim, real, nw)
-        if self.n_walls:
+        self.owner = ti.field(ti.i32, nw)
+        # rigid pose of each wall's frame (moving walls slot in here): x_wall = x - shift
+        self.shift = ti.Vector.field(dim, real, max(1, n_walls))
+        self.velocity = ti.Vector.field(dim, real, max(1, n_walls))
+        if self.n_surfaces:
             npr = np.float32 if real == ti.f32 else np.float64
             self.phi.from_numpy(np.concatenate([g.phi for g in grids]).astype(npr))
             self.offset.from_numpy(np.concatenate([g.offset for g in grids]).astype(npr))
@@ -40,15 +43,16 @@ class WallSet:
             self.nodes.from_numpy(np.array([g.shape for g in grids], np.int32))
             self.first.from_numpy(np.cumsum([0] + [g.n_nodes for g in grids[:-1]]).astype(np.int32))
             self.side.from_numpy(np.array([SIDE_CODE[s] for s in sides], np.int32))
+            self.owner.from_numpy(np.array(owners, np.int32))
 
     def bytes(self, real_bytes: int) -> int:
         return self.total_nodes * real_bytes * (1 + self.dim)
 
     @ti.func
     def sample(self, w, x):
-        """Distance d [m] from the wall on the fluid side (< 0 once through a closed
+        """Distance d [m] from surface w on the fluid side (< 0 once through a closed
         wall), unit normal n towards the fluid, and hit = 1 inside the grid."""
-        u = (x - self.shift[w] - self.origin[w]) * self.inv_voxel[w]
+        u = (x - self.shift[self.owner[w]] - self.origin[w]) * self.inv_voxel[w]
         hit = 1
         base = ti.Vector([0] * self.dim)
         frac = ti.Vector([0.0] * self.dim)

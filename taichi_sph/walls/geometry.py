@@ -68,6 +68,29 @@ class Plane(Shape):
         return pts - phi[:, None] * self.normal, phi
 
 
+class Face(Shape):
+    """One face of an axis-aligned box: the plane x[axis] = value, bounded by the box,
+    phi > 0 on the side `normal_sign` points to."""
+
+    def __init__(self, lo, hi, axis, at_max):
+        self.lo = np.asarray(lo, float)
+        self.hi = np.asarray(hi, float)
+        self.axis = axis
+        self.value = self.hi[axis] if at_max else self.lo[axis]
+        self.normal_sign = -1.0 if at_max else 1.0  # towards the box interior
+
+    def bounds(self):
+        lo, hi = self.lo.copy(), self.hi.copy()
+        lo[self.axis] = hi[self.axis] = self.value
+        return lo, hi
+
+    def closest(self, pts):
+        pts = np.asarray(pts, float)
+        q = np.clip(pts, self.lo, self.hi)
+        q[:, self.axis] = self.value
+        return q, self.normal_sign * (pts[:, self.axis] - self.value)
+
+
 def _closest_on_segments(pts, a, b):
     """Closest points on the segments a[k]-b[k] (2D), the nearest segment per point,
     the distance, and the side of that segment's line (+1 left, -1 right)."""
@@ -123,6 +146,19 @@ class Polygon(Polyline):
                 x_cross = ak[0] + (pts[:, 1] - ak[1]) * (bk[0] - ak[0]) / (bk[1] - ak[1])
             inside ^= cond & (pts[:, 0] < x_cross)
         return q, np.where(inside, -d, d)
+
+
+def contact_surfaces(wall) -> list:
+    """(shape, fluid_side) pairs that make up a wall's contact.
+
+    A box holding fluid inside is split into its faces, so that an element in a
+    concave corner touches both faces, as a DEM element would; every other wall is
+    one surface (a single distance field has one closest point, right for convex
+    corners, averaged in concave ones)."""
+    if wall.shape == "box" and wall.fluid_side == "inside":
+        dim = len(wall.min)
+        return [(Face(wall.min, wall.max, a, at_max), "outside") for a in range(dim) for at_max in (False, True)]
+    return [(make_shape(wall), wall.fluid_side)]
 
 
 def make_shape(wall) -> Shape:

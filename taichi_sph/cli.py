@@ -1,0 +1,191 @@
+"""The ``taichi-sph`` command.
+
+    taichi-sph run CASE.toml [--out DIR] [--arch auto|cpu|gpu] [--precision f32|f64]
+                             [--end-time T] [--set section.key=value]... [--quiet]
+    taichi-sph info CASE.toml [--arch ...] [--precision ...] [--set section.key=value]...
+    taichi-sph schema
+
+Exit status: 0 success; 2 bad input (the case file, an override or the command line),
+with one line ``taichi-sph: error: ...`` on stderr; 1 a run that failed (non-finite
+values, every particle lost, interrupted, any other error), with a one-line reason on
+stderr and the files written so far kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+from pathlib import Path
+
+from .config import CaseError, load
+
+PROG = "taichi-sph"
+
+
+def _error(message: str) -> None:
+    print(f"{PROG}: error: {message}", file=sys.stderr)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description="Weakly compressible SPH in Taichi.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def case_args(p):
+        p.add_argument("case", metavar="CASE.toml", help="case file")
+        p.add_argument("--arch", choices=("auto", "cpu", "gpu"), default="auto",
+                       help="Taichi backend (default auto: a GPU when there is one)")
+        p.add_argument("--precision", choices=("f32", "f64"), default="f32", help="real type (default f32)")
+        p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                       help="override a case value (repeatable), e.g. method.element_size=0.01 or "
+                            "walls.tank.damping_factor=0.1")
+
+    run = sub.add_parser("run", help="run a case")
+    case_args(run)
+    run.add_argument("--out", metavar="DIR", help="output directory (default runs/<case name>)")
+    run.add_argument("--end-time", type=float, metavar="T", help="simulated end time [s] (overrides case.end_time)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
+    run.set_defaults(func=_cmd_run)
+
+    info = sub.add_parser("info", help="print the derived numbers of a case without running it")
+    case_args(info)
+    info.set_defaults(func=_cmd_info)
+
+    schema = sub.add_parser("schema", help="print the case-file reference (Markdown)")
+    schema.set_defaults(func=_cmd_schema)
+    return parser
+
+
+def _build(config, args):
+    """Build the Simulation; Taichi's start-up line goes to stderr (or nowhere with --quiet)."""
+    from .simulation import Simulation  # imported outside the redirection: Taichi checks sys.stdout
+
+    quiet = getattr(args, "quiet", False)
+    with open(os.devnull, "w") as null, contextlib.redirect_stdout(null if quiet else sys.stderr):
+        return Simulation(config, arch=args.arch, precision=args.precision)
+
+
+def _bytes(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.3g} {unit}"
+        n /= 1000
+
+
+def _dims(v) -> str:
+    """A grid shape [nx, ny(, nz)] as "nx x ny"; a plain count as it is."""
+    return " x ".join(map(str, v)) if isinstance(v, (list, tuple)) else str(v)
+
+
+def format_info(info: dict, end_time: float) -> str:
+    """The text of ``taichi-sph info`` from :meth:`Simulation.info` (end_time [s] for the step count)."""
+    d = dict(info)
+    per_depth = d["dimension"] == 2
+    rows = [
+        ("case", f"{d.pop('case')} ({d.pop('dimension')}D), backend {d.pop('backend')}, "
+                 f"precision {d.pop('precision')}"),
+        ("particles", f"{d.pop('particles')}"),
+        ("element size", f"{d.pop('element_size_m'):.6g} m, mass {d.pop('element_mass_kg'):.6g} "
+                         f"{'kg/m (per m depth)' if per_depth else 'kg'}"),
+        ("kernel", f"{d.pop('kernel')}, h = {d.pop('smoothing_length_m'):.6g} m, "
+                   f"radius = {d.pop('kernel_radius_m'):.6g} m"),
+        ("cell grid", _dims(d.pop("cells"))),
+    ]
+    dt = d.pop("time_step_s")
+    fixed = d.pop("fixed_time_step")
+    rows.append(("time step", f"{dt:.6g} s ({'fixed' if fixed else 'adaptive, at rest'}), "
+                              f"~{end_time / dt:.0f} steps to t = {end_time:g} s"))
+    for name, limit in d.pop("time_step_limits_s").items():
+        rows.append((f"  limit {name}", f"{limit:.6g} s"))
+    stiffness, voxels = d.pop("wall_stiffness"), d.pop("wall_voxels")
+    for name, k in stiffness.items():
+        rows.append((f"wall {name}", f"K = {k:.6g} {'N/m per m depth' if per_depth else 'N/m'}, "
+                                     f"voxels {_dims(voxels[name])}"))
+    mem = d.pop("memory_bytes")
+    rows.append(("memory", f"particles {_bytes(mem['particles'])} ({mem['per_particle']} B each), "
+                           f"cells {_bytes(mem['cells'])}, walls {_bytes(mem['walls'])}"))
+    rows += [(k, str(v)) for k, v in d.items()]  # keys added to info() after this was written
+    width = max(len(k) for k, _ in rows) + 2
+    return "\n".join(f"{k:<{width}}{v}" for k, v in rows)
+
+
+def format_summary(summary: dict, out_dir) -> str:
+    """The block printed after a run, from the summary dict of :func:`run_case`."""
+    s = summary
+    rate = s["particle_steps_per_second"]
+    rows = [
+        ("case", f"{s['case']} ({s['dimension']}D), backend {s['backend']}, precision {s['precision']}"),
+        ("stopped", f"{s['stopped']}: {s['message']}"),
+        ("simulated", f"{s['simulated_time_s']:.6g} s in {s['steps']} steps"),
+        ("particles", f"{s['particles']} -> {s['particles_final']} ({s['particles_lost']} lost, "
+                      f"mass change {s['mass_change']:.3g})"),
+        ("wall clock", f"{s['wall_clock_s']:.3g} s"
+                       + ("" if rate is None else f", {rate:.3g} particle-steps/s after the first step")),
+        ("output", f"{out_dir} ({s['frames']} frames)"),
+    ]
+    width = max(len(k) for k, _ in rows) + 2
+    return "\n".join(f"{k:<{width}}{v}" for k, v in rows)
+
+
+def _cmd_run(args) -> int:
+    from .runner import ProgressBar, run_case
+
+    overrides = list(args.set)
+    if args.end_time is not None:
+        overrides.append(f"case.end_time={args.end_time!r}")
+    config = load(args.case, overrides)
+    sim = _build(config, args)
+    out = Path(args.out) if args.out else Path("runs") / config.case.name
+    bar = None if args.quiet else ProgressBar()
+    try:
+        summary = run_case(sim, out, progress=bar)
+    except Exception as exc:
+        _error(f"run failed: {type(exc).__name__}: {exc} (files so far in {out})")
+        return 1
+    finally:
+        if bar is not None:
+            bar.close()
+    if not args.quiet:
+        print(format_summary(summary, out))
+    if summary["stopped"] != "end_time":
+        _error(f"run stopped ({summary['stopped']}): {summary['message']} (files so far in {out})")
+        return 1
+    return 0
+
+
+def _cmd_info(args) -> int:
+    config = load(args.case, args.set)
+    sim = _build(config, args)
+    print(format_info(sim.info(), config.case.end_time))
+    return 0
+
+
+def _cmd_schema(args) -> int:
+    from .schema import markdown
+
+    print(markdown())
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``taichi-sph``; returns the exit status (never raises SystemExit)."""
+    os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")  # Taichi's banner would go to stdout
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a bad command line (2), already reported
+        return exc.code if isinstance(exc.code, int) else 2
+    try:
+        return args.func(args)
+    except CaseError as exc:
+        _error(str(exc))
+        return 2
+    except KeyboardInterrupt:
+        _error("interrupted")
+        return 1
+    except BrokenPipeError:  # stdout closed early (piped into head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except Exception as exc:  # building the simulation failed: no traceback, one line
+        _error(f"{type(exc).__name__}: {exc}")
+        return 1

@@ -1,0 +1,193 @@
+"""The files a run writes into its output directory (no printing here).
+
+    DIR/case.toml                   the effective case (after --set overrides)
+    DIR/frames/frame_NNNNNN.vtp     particles every output interval (VTK XML PolyData)
+    DIR/particles.pvd               VTK collection of the frames with their times
+    DIR/probes.csv                  time, probe columns          every history interval
+    DIR/walls.csv                   time, per wall force [N] and contact count
+    DIR/summary.json                how the run went, written at its end (also on failure)
+
+Units are SI throughout; in 2D forces are per metre of depth [N/m] and masses [kg/m].
+This module imports neither Taichi nor VTK, so it is cheap to import; the ``.vtp``
+files come from the small writer :func:`write_vtp`.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .config import to_toml
+
+FRAME_PATTERN = "frame_{:06d}.vtp"
+_VTK_TYPES = {np.dtype("<f4"): "Float32", np.dtype("<f8"): "Float64",
+              np.dtype("<i4"): "Int32", np.dtype("<i8"): "Int64"}
+
+
+def fmt(x) -> str:
+    """A number for the CSV files: 9 significant digits, NaN as ``nan``."""
+    return "%.9g" % x
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write `data` to a temporary file beside `path`, then rename it over `path`."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _pad3(a: np.ndarray) -> np.ndarray:
+    """(N, 2) -> (N, 3) with a zero z column; (N, 3) unchanged."""
+    if a.ndim == 2 and a.shape[1] == 2:
+        return np.concatenate([a, np.zeros((len(a), 1), a.dtype)], axis=1)
+    return a
+
+
+def _data_array(name: str, a: np.ndarray) -> str:
+    """One inline binary DataArray: base64 of a UInt32 byte count followed by the data."""
+    a = np.ascontiguousarray(a, a.dtype.newbyteorder("<"))
+    raw = a.tobytes()
+    if len(raw) >= 2 ** 32:
+        raise ValueError(f"array '{name}' is {len(raw)} bytes, over the 4 GiB a UInt32 header can describe")
+    comps = 1 if a.ndim == 1 else a.shape[1]
+    payload = base64.b64encode(np.uint32(len(raw)).tobytes() + raw).decode("ascii")
+    return (f'<DataArray type="{_VTK_TYPES[a.dtype]}" Name="{name}" NumberOfComponents="{comps}" '
+            f'format="binary">{payload}</DataArray>')
+
+
+def write_vtp(path, points: np.ndarray, point_data: dict) -> None:
+    """Write points with one vertex cell each as VTK XML PolyData (base64 binary).
+
+    points: (N, 2) or (N, 3) [m], float32 or float64; 2D points get z = 0.
+    point_data: {name: (N,) or (N, 2|3) array}; 2-component vectors get a zero z.
+    Each array keeps its float precision. Written atomically (tmp file, then rename).
+    """
+    points = _pad3(np.asarray(points))
+    n = len(points)
+    index = np.int32 if n < 2 ** 31 else np.int64
+    arrays = "".join(_data_array(name, _pad3(np.asarray(a))) for name, a in point_data.items())
+    xml = (
+        '<?xml version="1.0"?>\n'
+        '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt32">\n'
+        '<PolyData>\n'
+        f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" '
+        'NumberOfPolys="0">\n'
+        f'<Points>{_data_array("Points", points)}</Points>\n'
+        f'<Verts>{_data_array("connectivity", np.arange(n, dtype=index))}'
+        f'{_data_array("offsets", np.arange(1, n + 1, dtype=index))}</Verts>\n'
+        f'<PointData>{arrays}</PointData>\n'
+        '</Piece>\n</PolyData>\n</VTKFile>\n'
+    )
+    atomic_write(Path(path), xml.encode("ascii"))
+
+
+def write_pvd(path, entries: list[tuple[float, str]]) -> None:
+    """Write a VTK collection of (time [s], file relative to the pvd) entries, atomically."""
+    rows = "".join(f'    <DataSet timestep="{t!r}" group="" part="0" file="{f}"/>\n' for t, f in entries)
+    xml = ('<?xml version="1.0"?>\n'
+           '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+           f'  <Collection>\n{rows}  </Collection>\n</VTKFile>\n')
+    atomic_write(Path(path), xml.encode("ascii"))
+
+
+class RunRecorder:
+    """Writes one run's files into `out_dir` for the simulation `sim`.
+
+    Creating it makes the directory, writes ``case.toml`` and the CSV headers, and
+    removes the frames and ``particles.pvd`` of an earlier run in the same directory. Use as a context
+    manager, or call :meth:`close`.
+    """
+
+    def __init__(self, out_dir, sim):
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        for old in [*self.out_dir.glob("frames/frame_*.vtp"), *self.out_dir.glob("particles.pvd")]:
+            old.unlink()
+        self.frames_on = bool(sim.config.output.frames)
+        if self.frames_on:
+            (self.out_dir / "frames").mkdir(exist_ok=True)
+        self.frames: list[tuple[float, str]] = []  # (time [s], path relative to out_dir)
+        (self.out_dir / "case.toml").write_text(to_toml(sim.config.raw))
+
+        self.probe_columns = sim.probes.columns()
+        self.walls = [w.name for w in sim.config.walls]
+        axes = "xyz"[: sim.dim]
+        wall_columns = [c for w in self.walls for c in [f"{w}.f{a}" for a in axes] + [f"{w}.contacts"]]
+        self._probes = open(self.out_dir / "probes.csv", "w", newline="")
+        self._walls = open(self.out_dir / "walls.csv", "w", newline="")
+        for f, cols in ((self._probes, self.probe_columns), (self._walls, wall_columns)):
+            f.write(",".join(["time"] + cols) + "\n")
+            f.flush()
+
+    def write_frame(self, sim, extra: dict | None = None) -> None:
+        """Write the particles of `sim` now, and rewrite ``particles.pvd``.
+
+        extra: more point arrays {name: (N,) or (N, D) array}, e.g. temperature.
+        Does nothing when the case has ``[output] frames = false``.
+        """
+        if not self.frames_on:
+            return
+        rel = f"frames/{FRAME_PATTERN.format(len(self.frames))}"
+        data = {"velocity": sim.velocities(), "pressure": sim.pressures(), "density": sim.densities()}
+        data.update(extra or {})
+        write_vtp(self.out_dir / rel, sim.positions(), data)
+        self.frames.append((float(sim.time), rel))
+        write_pvd(self.out_dir / "particles.pvd", self.frames)
+
+    def write_history(self, sim) -> None:
+        """Append one row to ``probes.csv`` and ``walls.csv`` at the current time."""
+        t = fmt(sim.time)
+        values = sim.probe_values()
+        self._probes.write(",".join([t] + [fmt(values[c]) for c in self.probe_columns]) + "\n")
+        self._probes.flush()
+        forces, contacts = sim.wall_forces(), sim.wall_contacts()
+        row = [t]
+        for w in self.walls:
+            row += [fmt(f) for f in forces[w]] + [str(contacts[w])]
+        self._walls.write(",".join(row) + "\n")
+        self._walls.flush()
+
+    def write_summary(self, sim, stopped: str, message: str, wall_clock_s: float,
+                      particle_steps_per_second: float | None) -> dict:
+        """Write ``summary.json`` (atomically) and return its contents.
+
+        stopped: "end_time", "interrupted", "nan", "all_particles_lost" or "error".
+        wall_clock_s: run time [s] including the first step (kernel compilation);
+        particle_steps_per_second: measured after the first step (None if undefined).
+        """
+        from . import backend
+
+        initial_mass = sim.mass * sim.n_initial
+        summary = {
+            "case": sim.config.case.name,
+            "dimension": sim.dim,
+            "particles": sim.n_initial,
+            "particles_final": sim.n_particles,
+            "steps": sim.steps,
+            "simulated_time_s": float(sim.time),
+            "wall_clock_s": wall_clock_s,
+            "particle_steps_per_second": particle_steps_per_second,
+            "particles_lost": sim.n_lost,
+            "mass_change": (sim.total_mass() - initial_mass) / initial_mass,
+            "stopped": stopped,
+            "message": message,
+            "frames": len(self.frames),
+            "backend": sim.backend,
+            "precision": backend.precision(),
+        }
+        atomic_write(self.out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+        return summary
+
+    def close(self) -> None:
+        self._probes.close()
+        self._walls.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,24 @@
+"""The tiny 2D case of the output and CLI tests: builds and runs in a few seconds on the CPU."""
+
+from taichi_sph.config import to_toml
+
+TINY_CASE = {
+    "case": {"name": "tiny", "dimension": 2, "end_time": 0.02, "output_interval": 0.01,
+             "history_interval": 0.005},
+    "domain": {"min": [-0.05, -0.05], "max": [0.45, 0.45]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 20.0, "gravity": [0.0, -9.81]},
+    "method": {"element_size": 0.02},
+    "fluid_blocks": [{"min": [0.0, 0.0], "max": [0.1, 0.2]}],
+    "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [0.4, 0.4]}],
+    "probes": [
+        {"name": "p_low", "position": [0.05, 0.05], "quantity": "pressure"},
+        {"name": "u_air", "position": [0.3, 0.3], "quantity": "velocity"},  # above the fluid: NaN
+    ],
+}
+TINY_PARTICLES = 5 * 10  # 0.1 x 0.2 m block at s0 = 0.02 m
+
+
+def write_case(path, raw) -> str:
+    """Write a raw case dict as TOML; return the path as a string."""
+    path.write_text(to_toml(raw))
+    return str(path)
