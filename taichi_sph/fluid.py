@@ -64,6 +64,7 @@ class FluidModel:
         # per-wall loads of the last force evaluation: force on the wall [N] (2D: N/m)
         self.wall_force = ti.Vector.field(dim, real, nw)
         self.wall_contacts = ti.field(ti.i32, nw)
+        self.p_over_rho2 = ti.field(real, state.capacity)  # p / rho^2 [m^5/(kg s^2)], per step
         # per-step reductions
         self.max_speed = ti.field(real, ())
         self.max_accel = ti.field(real, ())
@@ -95,48 +96,41 @@ class FluidModel:
 
     @ti.func
     def hydrostatic_density_difference(self, xij):
-        """rho^H_j - rho^H_i for x_ij = x_i - x_j (Fourtakas et al. 2019)."""
-        dp = -self.rho0 * self.gravity[None].dot(xij)  # p^H_j - p^H_i
-        c2 = self.c[None] ** 2
-        drho = 0.0
-        if ti.static(self.eos == "tait"):
-            b = self.rho0 * c2 / self.gamma
-            drho = self.rho0 * (ti.max(1.0 + dp / b, 0.0) ** (1.0 / self.gamma) - 1.0)
-        else:
-            drho = dp / c2
-        return drho
+        """rho^H_j - rho^H_i for x_ij = x_i - x_j (Fourtakas et al. 2019), linearised:
+        (p^H_j - p^H_i) / c^2.  Over one kernel radius |p^H_j - p^H_i| / (rho0 c^2) is
+        of order g R / c^2 (1e-4 here), so the Tait form differs by less than its square."""
+        return -self.rho0 * self.gravity[None].dot(xij) / (self.c[None] ** 2)
 
     # --- rates --------------------------------------------------------------------
     @ti.func
     def _density_pair(self, i, j, xij, r2, acc: ti.template()):
         if r2 > self.r_min2:
             st = self.state
-            r = ti.sqrt(r2)
-            gw = (self.kernel.dw(r) / r) * xij
+            f = self.kernel.grad_factor(ti.sqrt(r2))  # grad_i W_ij = f x_ij
             rho_i = st.rho[i]
             rho_j = st.rho[j]
             vol_j = self.mass / rho_j
-            drho = rho_i * vol_j * (st.v[i] - st.v[j]).dot(gw)
+            drho = rho_i * vol_j * f * (st.v[i] - st.v[j]).dot(xij)
             psi = rho_j - rho_i - self.hydrostatic_density_difference(xij)
-            drho -= self.delta[None] * self.h * self.c[None] * 2.0 * psi * xij.dot(gw) / (r2 + self.eta2) * vol_j
+            drho -= self.delta[None] * self.h * self.c[None] * 2.0 * psi * f * r2 / (r2 + self.eta2) * vol_j
             acc[0] += drho
 
     @ti.func
     def _force_pair(self, i, j, xij, r2, acc: ti.template()):
         if r2 > self.r_min2:
             st = self.state
-            r = ti.sqrt(r2)
-            gw = (self.kernel.dw(r) / r) * xij
-            rho_i = st.rho[i]
-            rho_j = st.rho[j]
+            f = self.kernel.grad_factor(ti.sqrt(r2))  # grad_i W_ij = f x_ij
             vij = st.v[i] - st.v[j]
             inv = 1.0 / (r2 + self.eta2)
-            a = -self.mass * (st.p[i] / (rho_i * rho_i) + st.p[j] / (rho_j * rho_j)) * gw
-            a += self.mass * 2.0 * self.mu[None] * xij.dot(gw) * inv / (rho_i * rho_j) * vij
+            rho_i = st.rho[i]
+            rho_j = st.rho[j]
+            # p_over_rho2 holds p / rho^2 (set in compute_acceleration)
+            a = (-self.mass * f * (self.p_over_rho2[i] + self.p_over_rho2[j])) * xij
+            a += (self.mass * 2.0 * self.mu[None] * f * r2 * inv / (rho_i * rho_j)) * vij
             vx = vij.dot(xij)
             if vx < 0.0:
                 mu_ij = self.h * vx * inv
-                a += self.mass * self.alpha[None] * self.c[None] * mu_ij / (0.5 * (rho_i + rho_j)) * gw
+                a += (self.mass * self.alpha[None] * self.c[None] * mu_ij * f / (0.5 * (rho_i + rho_j))) * xij
             acc += a
 
     @ti.func
@@ -172,6 +166,7 @@ class FluidModel:
         st = self.state
         for i in range(st.n_active[None]):
             st.p[i] = self.pressure(st.rho[i])
+            self.p_over_rho2[i] = st.p[i] / (st.rho[i] * st.rho[i])
         for w in range(self.n_walls):
             self.wall_force[w] = ti.Vector.zero(float, self.dim)
             self.wall_contacts[w] = 0

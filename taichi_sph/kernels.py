@@ -82,3 +82,23 @@ class SmoothingKernel:
             t1 = ti.max(1.0 - q, 0.0)
             val = -5.0 * self.sigma / self.h * (t3 ** 4 - 6.0 * t2 ** 4 + 15.0 * t1 ** 4)
         return val
+
+    @ti.func
+    def grad_factor(self, r):
+        """(dW/dr) / r [1/m^(D+2)], so that grad_i W_ij = grad_factor(r) x_ij; avoids the
+        division by r where the kernel allows (wendland, cubic inner branch)."""
+        q = r / self.h
+        val = 0.0
+        if ti.static(self.name == "wendland"):
+            if q < 2.0:
+                t = 1.0 - 0.5 * q
+                val = -5.0 * self.sigma / (self.h * self.h) * t * t * t
+        elif ti.static(self.name == "cubic"):
+            if q < 1.0:
+                val = self.sigma / (self.h * self.h) * (-3.0 + 2.25 * q)
+            elif q < 2.0:
+                t = 2.0 - q
+                val = -0.75 * self.sigma / self.h * t * t / r
+        else:
+            val = self.dw(r) / r
+        return val

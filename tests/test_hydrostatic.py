@@ -1,0 +1,65 @@
+"""Hydrostatic tank (cases/hydrostatic_tank_2d.toml) against p = rho g (H - z).
+
+The case settles for 2 s (critically damped wall contact, artificial viscosity 0.05),
+then probes on the vertical line x = 0.5 m and the tank load are averaged over
+t = 2..3 s, sampled every 0.01 s.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taichi_sph import Simulation
+from taichi_sph.config import load
+
+CASE = Path(__file__).resolve().parents[1] / "cases" / "hydrostatic_tank_2d.toml"
+RHO, G, H = 1000.0, 9.81, 1.0  # kg/m3, m/s2, initial depth [m]
+Z = np.round(np.arange(0.0, 0.96, 0.05), 3)  # probe heights [m]
+SETTLE, END, SAMPLE = 2.0, 3.0, 0.01  # s
+
+
+@pytest.fixture(scope="module")
+def settled():
+    raw = load(CASE).raw
+    raw["probes"] = [{"name": f"z{k}", "position": [0.5, float(z)], "quantity": "pressure"} for k, z in enumerate(Z)]
+    sim = Simulation.from_dict(raw, arch="cpu")
+    weight = sim.total_mass() * G
+    lowest = np.inf
+    pressure, load_y = [], []
+    t = 0.0
+    while t < END - 1e-9:
+        t += SAMPLE
+        sim.run(until=t)
+        lowest = min(lowest, float(sim.positions()[:, 1].min()))
+        if t > SETTLE:
+            pressure.append([sim.probe_values()[f"z{k}"] for k in range(len(Z))])
+            load_y.append(-sim.wall_forces()["tank"][1])
+    return {"sim": sim, "weight": weight, "p": np.mean(pressure, axis=0), "load": np.mean(load_y), "lowest": lowest}
+
+
+def test_floor_carries_the_weight(settled):
+    """Vertical load on the tank equals the fluid weight within 2 %."""
+    assert settled["load"] == pytest.approx(settled["weight"], rel=0.02)
+
+
+def test_pressure_profile(settled):
+    """Within 2 % of rho g H of rho g (H - z) from 0.2 m above the floor to 3 s0 below
+    the surface.  Closer to the floor the wall layer carries an excess (see README)."""
+    p = settled["p"]
+    exact = RHO * G * (H - Z)
+    err = (p - exact) / (RHO * G * H)
+    band = (Z >= 0.2) & (Z <= H - 3 * 0.02)
+    assert np.all(np.abs(err[band]) < 0.02), dict(zip(Z[band], np.round(err[band], 4)))
+    # the measured near-floor excess (README): positive and below 8 % of rho g H
+    assert np.all(err[Z < 0.2] > 0) and np.all(err[Z < 0.2] < 0.08), dict(zip(Z, np.round(err, 4)))
+
+
+def test_no_element_below_the_floor(settled):
+    assert settled["lowest"] > 0.0
+
+
+def test_mass_conserved(settled):
+    sim = settled["sim"]
+    assert sim.n_lost == 0
+    assert sim.total_mass() == pytest.approx(sim.n_initial * sim.mass, rel=1e-12)
