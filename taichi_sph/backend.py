@@ -23,6 +23,7 @@ def _resolve_gpu() -> object | None:
     """The first GPU backend this Taichi build supports, or None."""
     from taichi.lang.misc import is_arch_supported
 
+    ti.set_logging_level(ti.ERROR)  # a missing driver is the expected answer, not a warning
     for arch in (ti.cuda, ti.metal, ti.vulkan):
         try:
             if is_arch_supported(arch):

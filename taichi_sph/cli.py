@@ -3,6 +3,7 @@
     taichi-sph run CASE.toml [--out DIR] [--arch auto|cpu|gpu] [--precision f32|f64]
                              [--end-time T] [--set section.key=value]... [--quiet]
     taichi-sph info CASE.toml [--arch ...] [--precision ...] [--set section.key=value]...
+    taichi-sph validate RUN_DIR
     taichi-sph schema
 
 Exit status: 0 success; 2 bad input (the case file, an override or the command line),
@@ -51,6 +52,10 @@ def _parser() -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="print the derived numbers of a case without running it")
     case_args(info)
     info.set_defaults(func=_cmd_info)
+
+    validate = sub.add_parser("validate", help="compare a finished validation run with its reference data")
+    validate.add_argument("run_dir", metavar="RUN_DIR", help="output directory of a run")
+    validate.set_defaults(func=_cmd_validate)
 
     schema = sub.add_parser("schema", help="print the case-file reference (Markdown)")
     schema.set_defaults(func=_cmd_schema)
@@ -159,6 +164,15 @@ def _cmd_info(args) -> int:
     sim = _build(config, args)
     print(format_info(sim.info(), config.case.end_time))
     return 0
+
+
+def _cmd_validate(args) -> int:
+    from .validation import main as validate_main
+
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "summary.json").is_file():
+        raise CaseError(f"{run_dir}: not a run directory (no summary.json)")
+    return validate_main([str(run_dir)])
 
 
 def _cmd_schema(args) -> int:

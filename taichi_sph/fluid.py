@@ -69,6 +69,7 @@ class FluidModel:
         self.max_speed = ti.field(real, ())
         self.max_accel = ti.field(real, ())
         self.n_bad = ti.field(ti.i32, ())
+        self.dt_out = ti.field(real, ())
         self.set_parameters(fluid, method, wall_configs)
 
     # --- parameters ---------------------------------------------------------------
@@ -153,6 +154,10 @@ class FluidModel:
 
     @ti.kernel
     def compute_density_rate(self):
+        self.density_rate_loop()
+
+    @ti.func
+    def density_rate_loop(self):
         """drho/dt of every live element at the current positions and velocities."""
         st = self.state
         for i in range(st.n_active[None]):
@@ -162,6 +167,10 @@ class FluidModel:
 
     @ti.kernel
     def compute_acceleration(self):
+        self.acceleration_loops()
+
+    @ti.func
+    def acceleration_loops(self):
         """p from rho, then the acceleration of every live element and the wall loads."""
         st = self.state
         for i in range(st.n_active[None]):
@@ -178,23 +187,23 @@ class FluidModel:
             st.a[i] = a + self.gravity[None]
 
     # --- integration: kick-drift-kick, density drifted with the positions -----------
-    @ti.kernel
-    def kick_drift(self, dt: float):
+    @ti.func
+    def kick_drift_loop(self, dt):
         """v(n+1/2) = v(n) + dt/2 a(n); x(n+1) = x(n) + dt v(n+1/2)."""
         st = self.state
         for i in range(st.n_active[None]):
             st.v[i] += 0.5 * dt * st.a[i]
             st.x[i] = self.grid.wrap(st.x[i] + dt * st.v[i])
 
-    @ti.kernel
-    def drift_density(self, dt: float):
+    @ti.func
+    def drift_density_loop(self, dt):
         """rho(n+1) = rho(n) + dt drho/dt(x(n+1), v(n+1/2))."""
         st = self.state
         for i in range(st.n_active[None]):
             st.rho[i] += dt * st.drho[i]
 
-    @ti.kernel
-    def kick(self, dt: float):
+    @ti.func
+    def kick_loop(self, dt):
         """v(n+1) = v(n+1/2) + dt/2 a(n+1)."""
         st = self.state
         for i in range(st.n_active[None]):
@@ -202,9 +211,14 @@ class FluidModel:
 
     @ti.kernel
     def next_time_step(self, time_step_factor: float, other_limit: float) -> float:
-        """Adaptive step [s] from the acoustic and body-force limits and `other_limit`
-        (viscous and wall-contact limits, which do not change during a run); -1 when
-        any element has a non-finite velocity, acceleration or density."""
+        self.time_step_loop(time_step_factor, other_limit)
+        return self.dt_out[None]
+
+    @ti.func
+    def time_step_loop(self, time_step_factor, other_limit):
+        """Adaptive step [s] into dt_out from the acoustic and body-force limits and
+        `other_limit` (viscous and wall-contact limits, which do not change during a
+        run); -1 when any element has a non-finite velocity, acceleration or density."""
         st = self.state
         self.max_speed[None] = 0.0
         self.max_accel[None] = 0.0
@@ -223,7 +237,7 @@ class FluidModel:
             if self.max_accel[None] > 0.0:
                 dt = ti.min(dt, FORCE_STEP_FACTOR * ti.sqrt(self.h / self.max_accel[None]))
             dt = ti.min(dt, other_limit)
-        return dt
+        self.dt_out[None] = dt
 
     # --- time step limits ---------------------------------------------------------
     def contact_omega(self, wall_configs) -> float:

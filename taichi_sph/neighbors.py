@@ -96,6 +96,11 @@ class CellGrid:
     # --- rebuild ------------------------------------------------------------------
     @ti.kernel
     def _bin(self, x: ti.template(), n: ti.template()):
+        self.bin_loop(x, n)
+
+    @ti.func
+    def bin_loop(self, x: ti.template(), n: ti.template()):
+        """Cell of each particle (the removed bucket outside the domain), rank in it."""
         for c in self.count:
             self.count[c] = 0
         for i in range(n[None]):
@@ -107,6 +112,12 @@ class CellGrid:
 
     @ti.kernel
     def _scan(self, n: ti.template()):
+        self.scan_loop(n)
+
+    @ti.func
+    def scan_loop(self, n: ti.template()):
+        """Exclusive prefix sum of the counts (blocked: parallel, serial, parallel),
+        then each particle's destination; n_kept = particles left in the domain."""
         m = self.num_cells + 1
         for b in range(self.n_blocks):
             s = 0

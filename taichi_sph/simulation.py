@@ -19,6 +19,7 @@ import numpy as np
 from . import backend
 from .config import CaseError, apply_overrides, load, validate
 from .fluid import FluidModel
+from .integrator import NO_PARTICLES, Stepper
 from .kernels import SmoothingKernel
 from .neighbors import CellGrid
 from .probes import ProbeSet
@@ -86,6 +87,7 @@ class Simulation:
                                 element_size=s0, eos=cfg.fluid.equation_of_state,
                                 tait_exponent=cfg.fluid.tait_exponent, fluid=cfg.fluid,
                                 method=cfg.method, wall_configs=cfg.walls)
+        self.stepper = Stepper(self.fluid, self.grid, self.state)
         self.probes = ProbeSet(dim, cfg.probes, self.state, self.grid, self.kernel, self.mass, real)
 
         npr = backend.numpy_real()
@@ -125,11 +127,17 @@ class Simulation:
 
     def _next_dt(self) -> float:
         m = self.config.method
-        dt = self.fluid.next_time_step(m.time_step_factor, min(self._static_limit, 1e30))
+        return self._accept_dt(self.fluid.next_time_step(m.time_step_factor, min(self._static_limit, 1e30)))
+
+    def _accept_dt(self, dt: float) -> float:
+        """The next step from the kernel's answer, or the reason the run cannot go on."""
+        if dt == NO_PARTICLES:
+            raise SimulationError(f"every element has left the domain at t = {self.time:.6g} s")
         if not dt > 0:
             n_bad = int(self.fluid.n_bad[None])
             raise SimulationError(f"non-finite velocity, acceleration or density in {n_bad} element(s) "
                                   f"at t = {self.time:.6g} s (step {self.steps})")
+        m = self.config.method
         return m.fixed_time_step if m.fixed_time_step is not None else dt
 
     @property
@@ -138,27 +146,15 @@ class Simulation:
         return self._dt
 
     def step(self, max_dt: float | None = None) -> float:
-        """Advance one step; return the step taken [s].
-
-        Kick-drift-kick (Stormer-Verlet) with the density as a coordinate: positions
-        and density drift with the half-step velocity, so pressure and positions stay
-        in step (a density lagging half a step behind the positions drives the
-        acoustic modes unstable).
-        """
+        """Advance one step (see :mod:`taichi_sph.integrator`); return the step taken [s]."""
         self._check_alive()
         dt = self._dt if max_dt is None else min(self._dt, max_dt)
-        self.fluid.kick_drift(dt)
-        self.grid.rebuild(self.state)
-        if self.state.n_active[None] == 0:
-            raise SimulationError(f"every element has left the domain at t = {self.time:.6g} s")
-        self.fluid.compute_density_rate()
-        self.fluid.drift_density(dt)
-        self.fluid.compute_acceleration()
-        self.fluid.kick(dt)
+        m = self.config.method
+        next_dt = self.stepper.step(dt, m.time_step_factor, min(self._static_limit, 1e30))
         self.time += dt
         self.steps += 1
         self.last_dt = dt
-        self._dt = self._next_dt()
+        self._dt = self._accept_dt(next_dt)
         return dt
 
     def run(self, until: float, callback=None) -> None:

@@ -44,6 +44,10 @@ class ParticleState:
 
     @ti.kernel
     def permute_by(self, dest: ti.template(), n_new: ti.template()):
+        self.permute_loops(dest, n_new)
+
+    @ti.func
+    def permute_loops(self, dest: ti.template(), n_new: ti.template()):
         """Move particle i to dest[i] in every carried field; keep the first n_new[None]."""
         for f in ti.static(self.vector_fields):
             for i in range(self.n_active[None]):
