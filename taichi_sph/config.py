@@ -120,6 +120,9 @@ class _Checker:
         if not isinstance(item, dict):
             self.fail(where0, "a table of keys", item)
         shape = item.get("shape") if section.name == "walls" else None
+        if shape in ("polygon", "polyline") and dim != 2:
+            self.fail(_where(section, index, item, "shape"), "'box' or 'plane' in 3D (polygons and polylines are 2D)",
+                      shape)
         out = {}
         for name in item:
             key = section.key(name)
@@ -238,8 +241,6 @@ def _cross_check(chk: _Checker, v: dict, dim: int) -> None:
             chk.fail(where + " name", "a name not used by another wall", w.name)
         names.add(w.name)
         side = w.fluid_side
-        if w.shape in ("polygon", "polyline") and dim != 2:
-            chk.fail(where + " shape", "'box' or 'plane' in 3D (polygons and polylines are 2D)", w.shape)
         if w.shape == "box":
             for a in range(dim):
                 if not w.max[a] > w.min[a]:

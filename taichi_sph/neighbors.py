@@ -156,22 +156,24 @@ class CellGrid:
         reference, so fn accumulates into it.
         """
         ci = self.cell_coord(xi)
-        # rows along axis 0 are contiguous in the cell order, so a non-periodic axis 0
-        # is scanned as one particle range per row instead of 2k+1 cells
-        if ti.static(self.periodic[0]):
-            for off in ti.static(ti.grouped(ti.ndrange(*([(-self.reach, self.reach + 1)] * self.dim)))):
-                cj = ci + off
-                valid = self._wrap_cell(cj)
-                if valid:
-                    c = self.flat(cj)
-                    self._visit(i, xi, x, self.start[c], self.start[c + 1], fn, acc)
-        else:
-            for off in ti.static(ti.grouped(ti.ndrange(*([(-self.reach, self.reach + 1)] * (self.dim - 1))))):
-                cj = ci
-                for a in ti.static(range(1, self.dim)):
-                    cj[a] = ci[a] + off[a - 1]
-                valid = self._wrap_cell(cj)
-                if valid:
+        # rows along axis 0 are contiguous in the cell order: a non-periodic axis 0 is
+        # scanned as one particle range per row; loops stay dynamic (unrolling the
+        # (2k+1)^D cells with the pair function inlined makes compilation explode)
+        for off in ti.grouped(ti.ndrange(*([(-self.reach, self.reach + 1)] * (self.dim - 1)))):
+            cj = ci
+            for a in ti.static(range(1, self.dim)):
+                cj[a] = ci[a] + off[a - 1]
+            if self._wrap_cell(cj):
+                if ti.static(self.periodic[0]):
+                    for ox in range(-self.reach, self.reach + 1):
+                        cj[0] = ci[0] + ox
+                        if cj[0] < 0:
+                            cj[0] += self.n[0]
+                        elif cj[0] >= self.n[0]:
+                            cj[0] -= self.n[0]
+                        c = self.flat(cj)
+                        self._visit(i, xi, x, self.start[c], self.start[c + 1], fn, acc)
+                else:
                     lo = cj
                     hi = cj
                     lo[0] = ti.max(ci[0] - self.reach, 0)
@@ -180,9 +182,9 @@ class CellGrid:
 
     @ti.func
     def _wrap_cell(self, cj: ti.template()):
-        """Wrap cell cj in place along periodic axes; False when outside the grid."""
+        """Wrap cell cj in place along periodic axes 1..D-1; False when outside the grid."""
         valid = True
-        for a in ti.static(range(self.dim)):
+        for a in ti.static(range(1, self.dim)):
             if ti.static(self.periodic[a]):
                 if cj[a] < 0:
                     cj[a] += self.n[a]

@@ -69,8 +69,10 @@ class Plane(Shape):
 
 
 class Face(Shape):
-    """One face of an axis-aligned box: the plane x[axis] = value, bounded by the box,
-    phi > 0 on the side `normal_sign` points to."""
+    """One face of an axis-aligned box: the plane x[axis] = value, phi > 0 on the side
+    `normal_sign` points to.  Its bounds are the box's face; within its grid it acts as
+    the whole plane (closest points are not clipped to the face, which would tilt the
+    normal of elements by the adjacent face)."""
 
     def __init__(self, lo, hi, axis, at_max):
         self.lo = np.asarray(lo, float)
@@ -86,7 +88,7 @@ class Face(Shape):
 
     def closest(self, pts):
         pts = np.asarray(pts, float)
-        q = np.clip(pts, self.lo, self.hi)
+        q = pts.copy()
         q[:, self.axis] = self.value
         return q, self.normal_sign * (pts[:, self.axis] - self.value)
 

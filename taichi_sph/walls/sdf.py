@@ -1,10 +1,11 @@
 """Voxelisation: a wall shape sampled on a regular node grid.
 
 Each node stores the signed distance ``phi`` to the surface and the offset vector from
-the node to the closest surface point.  Interpolating the offset (rather than distance
-and normal separately) keeps both exact for a flat wall and for a convex edge, and stays
-correct across an open surface, where the offset turns smoothly through zero and the
-normal flips to the element's side by itself.
+the node to the closest surface point.  The normal comes from the interpolated offset:
+exact for a flat wall, and across an open surface the offset turns smoothly through
+zero, so the normal flips to the element's side by itself.  Near a vertex the offset
+field bends inside a voxel cell and the normal errs by roughly 14 deg * voxel / r at a
+distance r from it (tests/test_wall_field.py); the distance stays within half a voxel.
 """
 
 from __future__ import annotations
