@@ -157,28 +157,38 @@ class CellGrid:
         """
         ci = self.cell_coord(xi)
         # rows along axis 0 are contiguous in the cell order: a non-periodic axis 0 is
-        # scanned as one particle range per row; loops stay dynamic (unrolling the
-        # (2k+1)^D cells with the pair function inlined makes compilation explode)
-        for off in ti.grouped(ti.ndrange(*([(-self.reach, self.reach + 1)] * (self.dim - 1)))):
-            cj = ci
-            for a in ti.static(range(1, self.dim)):
-                cj[a] = ci[a] + off[a - 1]
-            if self._wrap_cell(cj):
-                if ti.static(self.periodic[0]):
-                    for ox in range(-self.reach, self.reach + 1):
-                        cj[0] = ci[0] + ox
-                        if cj[0] < 0:
-                            cj[0] += self.n[0]
-                        elif cj[0] >= self.n[0]:
-                            cj[0] -= self.n[0]
-                        c = self.flat(cj)
-                        self._visit(i, xi, x, self.start[c], self.start[c + 1], fn, acc)
-                else:
-                    lo = cj
-                    hi = cj
-                    lo[0] = ti.max(ci[0] - self.reach, 0)
-                    hi[0] = ti.min(ci[0] + self.reach, self.n[0] - 1)
-                    self._visit(i, xi, x, self.start[self.flat(lo)], self.start[self.flat(hi) + 1], fn, acc)
+        # scanned as one particle range per row.  Rows along axis 1 are unrolled (measured
+        # +20 % in 2D), along axis 2 they stay a loop (unrolling all (2k+1)^2 rows of 3D
+        # with the pair function inlined makes the kernels take minutes to compile)
+        if ti.static(self.dim == 2):
+            for oy in ti.static(range(-self.reach, self.reach + 1)):
+                self._visit_row(i, xi, x, ci, ti.Vector([oy]), fn, acc)
+        else:
+            for oz in range(-self.reach, self.reach + 1):
+                for oy in ti.static(range(-self.reach, self.reach + 1)):
+                    self._visit_row(i, xi, x, ci, ti.Vector([oy, oz]), fn, acc)
+
+    @ti.func
+    def _visit_row(self, i, xi, x: ti.template(), ci, off, fn: ti.template(), acc: ti.template()):
+        cj = ci
+        for a in ti.static(range(1, self.dim)):
+            cj[a] = ci[a] + off[a - 1]
+        if self._wrap_cell(cj):
+            if ti.static(self.periodic[0]):
+                for ox in range(-self.reach, self.reach + 1):
+                    cj[0] = ci[0] + ox
+                    if cj[0] < 0:
+                        cj[0] += self.n[0]
+                    elif cj[0] >= self.n[0]:
+                        cj[0] -= self.n[0]
+                    c = self.flat(cj)
+                    self._visit(i, xi, x, self.start[c], self.start[c + 1], fn, acc)
+            else:
+                lo = cj
+                hi = cj
+                lo[0] = ti.max(ci[0] - self.reach, 0)
+                hi[0] = ti.min(ci[0] + self.reach, self.n[0] - 1)
+                self._visit(i, xi, x, self.start[self.flat(lo)], self.start[self.flat(hi) + 1], fn, acc)
 
     @ti.func
     def _wrap_cell(self, cj: ti.template()):
