@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # (case file, element sizes [m]); the dam breaks' columns: 2D 1 m x 2 m, 3D see the case
 RESOLUTIONS = {
     2: ("cases/dam_break_2d.toml", (0.01, 0.0063)),
-    3: ("cases/dam_break_3d.toml", (0.02, 0.0125)),
+    3: ("cases/dam_break_3d.toml", (0.02, 0.011)),
 }
 
 

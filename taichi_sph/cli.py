@@ -23,6 +23,7 @@ from pathlib import Path
 from .config import CaseError, load
 
 PROG = "taichi-sph"
+MACH_LIMIT = 0.1  # weakly compressible SPH keeps density errors ~Mach^2 below 1 %
 
 
 def _error(message: str) -> None:
@@ -153,6 +154,9 @@ def _cmd_run(args) -> int:
             bar.close()
     if not args.quiet:
         print(format_summary(summary, out))
+    if summary.get("max_mach", 0.0) > MACH_LIMIT:
+        print(f"{PROG}: warning: the fastest element reached Mach {summary['max_mach']:.2f} (> {MACH_LIMIT}): "
+              f"density errors grow with Mach^2; raise [fluid] sound_speed", file=sys.stderr)
     if summary["stopped"] != "end_time":
         _error(f"run stopped ({summary['stopped']}): {summary['message']} (files so far in {out})")
         return 1

@@ -70,6 +70,7 @@ class FluidModel:
         self.max_accel = ti.field(real, ())
         self.n_bad = ti.field(ti.i32, ())
         self.dt_out = ti.field(real, ())
+        self.max_speed_seen = ti.field(real, ())  # largest max|v| since the build [m/s]
         self.set_parameters(fluid, method, wall_configs)
 
     # --- parameters ---------------------------------------------------------------
@@ -231,6 +232,7 @@ class FluidModel:
             else:
                 ti.atomic_max(self.max_speed[None], vs)
                 ti.atomic_max(self.max_accel[None], am)
+        ti.atomic_max(self.max_speed_seen[None], self.max_speed[None])
         dt = -1.0
         if self.n_bad[None] == 0:
             dt = time_step_factor * self.h / (self.c[None] + self.max_speed[None])

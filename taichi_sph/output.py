@@ -173,6 +173,7 @@ class RunRecorder:
             "particle_steps_per_second": particle_steps_per_second,
             "particles_lost": sim.n_lost,
             "mass_change": (sim.total_mass() - initial_mass) / initial_mass,
+            "max_mach": sim.max_mach(),
             "stopped": stopped,
             "message": message,
             "frames": len(self.frames),

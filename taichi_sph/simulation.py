@@ -230,6 +230,10 @@ class Simulation:
     def probe_values(self) -> dict:
         return self.probes.sample()
 
+    def max_mach(self) -> float:
+        """Largest element speed seen so far over the sound speed (WCSPH wants < 0.1)."""
+        return float(self.fluid.max_speed_seen[None]) / float(self.fluid.c[None])
+
     def total_mass(self) -> float:
         return self.mass * self.n_particles
 

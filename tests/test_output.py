@@ -129,6 +129,11 @@ def test_summary(run):
     assert summary["wall_clock_s"] > 0
     assert summary["frames"] == 3
     assert summary["backend"] == "x64" and summary["precision"] == "f32"
+    # the largest speed of any step over c; at least that of the last frame
+    pv = pytest.importorskip("pyvista")
+    last = pv.read(sorted((out / "frames").glob("*.vtp"))[-1])
+    c = TINY_CASE["fluid"]["sound_speed"]
+    assert summary["max_mach"] >= np.linalg.norm(last["velocity"], axis=1).max() / c * (1 - 1e-6)
 
 
 def test_case_toml_is_the_effective_case(run):
