@@ -25,8 +25,18 @@ FK = 0.5
 FN = 0.5
 
 
-def single_element_case(dim, height, damping_factor, velocity):
-    """One element at `height` [m] above a floor plane, moving at `velocity` [m/s] along -y."""
+FLOORS_2D = {  # floor shapes with their surface at y = 0 under the element
+    "plane": {"shape": "plane", "point": [0.0, 0.0], "normal": [0.0, 1.0]},
+    "box": {"shape": "box", "min": [-0.15, 0.0], "max": [0.15, 0.4]},  # a tank: split into faces
+    "polyline": {"shape": "polyline", "points": [[-0.15, 0.3], [-0.15, 0.0], [0.15, 0.0], [0.15, 0.3]]},
+    "polygon": {"shape": "polygon", "points": [[-0.15, 0.0], [0.15, 0.0], [0.15, 0.4], [-0.15, 0.4]],
+                "fluid_side": "inside"},
+}
+
+
+def single_element_case(dim, height, damping_factor, velocity, floor="plane"):
+    """One element at `height` [m] above a floor (a plane, or another shape in 2D), moving at
+    `velocity` [m/s] along -y."""
     lo = [-0.2] * dim
     hi = [0.2] * dim
     hi[1] = 0.5
@@ -43,7 +53,8 @@ def single_element_case(dim, height, damping_factor, velocity):
         "method": {"element_size": S0, "fixed_time_step": 4.0e-5},
         "fluid_blocks": [{"min": [c - S0 / 2 for c in centre], "max": [c + S0 / 2 for c in centre],
                           "initial_velocity": v0, "hydrostatic": False}],
-        "walls": [{"name": "floor", "shape": "plane", "point": [0.0] * dim, "normal": [0.0, 1.0] + [0.0] * (dim - 2),
+        "walls": [{"name": "floor", **(FLOORS_2D[floor] if dim == 2 else
+                                       {"shape": "plane", "point": [0.0] * dim, "normal": [0.0, 1.0, 0.0]}),
                    "stiffness_factor": FK, "damping_factor": damping_factor, "normal_distance_factor": FN}],
     }
 
@@ -74,10 +85,11 @@ def closed_form_rebound(v_in, omega, zeta, g, h_n):
     return math.sqrt(v_end ** 2 - 2.0 * g * d_end)
 
 
-@pytest.mark.parametrize("dim", [2, 3])
-def test_resting_element_overlap_and_wall_load(dim):
-    """At rest the overlap is m g / K (2-50) and the wall carries the element's weight."""
-    sim = Simulation.from_dict(single_element_case(dim, FN * S0, 1.0, 0.0), arch="cpu")
+@pytest.mark.parametrize("dim,floor", [(2, "plane"), (3, "plane"), (2, "box"), (2, "polyline"), (2, "polygon")])
+def test_resting_element_overlap_and_wall_load(dim, floor):
+    """At rest the overlap is m g / K (2-50) and the wall carries the element's weight,
+    whatever the wall's shape (each is a distance grid with its own closest points)."""
+    sim = Simulation.from_dict(single_element_case(dim, FN * S0, 1.0, 0.0, floor), arch="cpu")
     k = stiffness(FK, 1000.0, C, S0, dim)
     assert sim.wall_stiffness("floor") == pytest.approx(k)
     omega = math.sqrt(k / sim.mass)

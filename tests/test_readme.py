@@ -16,3 +16,4 @@ def test_readme_test_command_is_what_ci_runs():
     ci = (README.parent / ".ci" / "run").read_text()
     assert "python3 -m pytest -q" in README.read_text()
     assert ci.strip().splitlines()[-1] == "python3 -m pytest -q"
+

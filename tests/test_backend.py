@@ -1,0 +1,38 @@
+"""Backend: no ti.init at import, several simulations per process, re-init detected."""
+
+import subprocess
+import sys
+
+import pytest
+
+from conftest import TINY_CASE
+from taichi_sph import Simulation, backend
+
+
+def test_import_does_not_initialise_taichi():
+    code = ("import taichi_sph, taichi_sph.simulation, taichi_sph.cli\n"
+            "from taichi.lang import impl\n"
+            "assert impl.get_runtime().prog is None, 'ti.init was called at import'\n")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_simulations_one_after_another_and_reinit():
+    a = Simulation.from_dict(TINY_CASE, arch="cpu")
+    b = Simulation.from_dict(TINY_CASE, arch="cpu")
+    a.step()
+    b.step()
+    assert a.time == pytest.approx(b.time)
+    backend.init("cpu", "f64")  # another precision resets Taichi: `a` is gone
+    try:
+        with pytest.raises(RuntimeError, match="re-initialised"):
+            a.step()
+        c = Simulation.from_dict(TINY_CASE, arch="cpu", precision="f64")
+        c.step()
+        assert c.positions().dtype.name == "float64"
+    finally:
+        backend.init("cpu", "f32")
+
+
+def test_unknown_arch_is_rejected():
+    with pytest.raises(ValueError, match="arch"):
+        backend.init("tpu")
