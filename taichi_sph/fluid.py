@@ -1,7 +1,8 @@
 """Weakly compressible SPH: equation of state, continuity with density diffusion,
 momentum (pressure, laminar and artificial viscosity, gravity) and wall contact.
 
-Two neighbour loops per step (FLUID.md): the density rate, then the forces.
+Two neighbour loops per step (FLUID.md): the density rate at the midpoint of the
+drift, then the forces at its end (see :mod:`taichi_sph.integrator`).
 
 - continuity: ``drho_i/dt = rho_i sum_j V_j v_ij . grad_i W_ij``
 - density diffusion (Molteni & Colagrossi 2009, hydrostatic correction of Fourtakas et
@@ -71,6 +72,9 @@ class FluidModel:
         self.n_bad = ti.field(ti.i32, ())
         self.dt_out = ti.field(real, ())
         self.max_speed_seen = ti.field(real, ())  # largest max|v| since the build [m/s]
+        # midpoint of the density drift: half the step [s] and rho(n+1/2) [kg/m3]
+        self.half_dt = ti.field(real, ())
+        self.rho_half = ti.field(real, state.capacity)
         self.set_parameters(fluid, method, wall_configs)
 
     # --- parameters ---------------------------------------------------------------
@@ -105,12 +109,15 @@ class FluidModel:
 
     # --- rates --------------------------------------------------------------------
     @ti.func
-    def _density_pair(self, i, j, xij, r2, acc: ti.template()):
-        if r2 > self.r_min2:
-            st = self.state
+    def _density_pair(self, i, j, xij_end, r2_end, acc: ti.template()):
+        # the drift's midpoint: x_ij(n+1/2) = x_ij(n+1) - dt/2 v_ij(n+1/2), rho(n+1/2)
+        st = self.state
+        xij = xij_end - self.half_dt[None] * (st.v[i] - st.v[j])
+        r2 = xij.norm_sqr()
+        if r2 > self.r_min2 and r2 < self.grid.radius2:
             f = self.kernel.grad_factor(ti.sqrt(r2))  # grad_i W_ij = f x_ij
-            rho_i = st.rho[i]
-            rho_j = st.rho[j]
+            rho_i = self.rho_half[i]
+            rho_j = self.rho_half[j]
             vol_j = self.mass / rho_j
             drho = rho_i * vol_j * f * (st.v[i] - st.v[j]).dot(xij)
             psi = rho_j - rho_i - self.hydrostatic_density_difference(xij)
@@ -155,11 +162,22 @@ class FluidModel:
 
     @ti.kernel
     def compute_density_rate(self):
+        """drho/dt at the current state (at the build, to start the midpoint predictor)."""
+        self.half_dt[None] = 0.0
+        self.half_density_loop(0.0)
         self.density_rate_loop()
 
     @ti.func
+    def half_density_loop(self, dt):
+        """rho(n+1/2) = rho(n) + dt/2 drho/dt(n-1/2), the predictor of the midpoint rule."""
+        st = self.state
+        self.half_dt[None] = 0.5 * dt
+        for i in range(st.n_active[None]):
+            self.rho_half[i] = st.rho[i] + 0.5 * dt * st.drho[i]
+
+    @ti.func
     def density_rate_loop(self):
-        """drho/dt of every live element at the current positions and velocities."""
+        """drho/dt of every live element at the drift's midpoint (x, rho at n+1/2, v(n+1/2))."""
         st = self.state
         for i in range(st.n_active[None]):
             acc = ti.Vector([0.0])
@@ -198,7 +216,7 @@ class FluidModel:
 
     @ti.func
     def drift_density_loop(self, dt):
-        """rho(n+1) = rho(n) + dt drho/dt(x(n+1), v(n+1/2))."""
+        """rho(n+1) = rho(n) + dt drho/dt(n+1/2)."""
         st = self.state
         for i in range(st.n_active[None]):
             st.rho[i] += dt * st.drho[i]

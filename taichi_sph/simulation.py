@@ -101,6 +101,7 @@ class Simulation:
         self.last_dt = 0.0
         self._update_static_limit()
         self.grid.rebuild(self.state)
+        self.fluid.compute_density_rate()
         self.fluid.compute_acceleration()
         self._dt = self._next_dt()
 

@@ -39,7 +39,7 @@ class ParticleState:
 
     def bytes_per_particle(self, real_bytes: int) -> int:
         vec = 3 + 1  # x, v, a + scratch
-        scl = 4 + 1  # rho, drho, p, p/rho^2 + scratch
+        scl = 5 + 1  # rho, drho, p, p/rho^2, rho(n+1/2) + scratch
         return real_bytes * (vec * self.dim + scl)
 
     @ti.kernel

@@ -1,0 +1,59 @@
+"""Order of the time integration: a periodic Taylor-Green vortex at fixed steps.
+
+The pressure and velocity at probes after t = 0.03 s are compared with a run at a much
+smaller step; halving the step must cut the error by ~4 (second order; a first-order
+scheme gives 2).  f64, so that rounding does not mask the truncation error.
+"""
+
+import copy
+
+import numpy as np
+import pytest
+
+from taichi_sph import Simulation, backend
+
+L, S0, U, T_END = 0.4, 0.02, 1.0, 0.03  # box [m], spacing [m], velocity scale [m/s], end [s]
+STEPS = (4e-4, 2e-4, 1e-4)  # s
+REFERENCE_STEP = 2.5e-5  # s
+RNG = np.random.default_rng(1)
+PROBES = [{"name": f"p{i}", "position": [float(a), float(b)], "quantity": "pressure"}
+          for i, (a, b) in enumerate(RNG.uniform(0.05, 0.35, (8, 2)))]
+PROBES += [{"name": f"u{i}", "position": [float(a), float(b)], "quantity": "velocity"}
+           for i, (a, b) in enumerate(RNG.uniform(0.05, 0.35, (8, 2)))]
+CASE = {
+    "case": {"name": "taylor_green", "dimension": 2, "end_time": T_END, "output_interval": T_END},
+    "domain": {"min": [0.0, 0.0], "max": [L, L], "periodic": [True, True]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 10.0, "gravity": [0.0, 0.0]},
+    "method": {"element_size": S0, "delta_sph": 0.1},
+    "fluid_blocks": [{"min": [0.0, 0.0], "max": [L, L], "hydrostatic": False}],
+    "probes": PROBES,
+}
+
+
+def probe_state(dt: float) -> np.ndarray:
+    raw = copy.deepcopy(CASE)
+    raw["method"]["fixed_time_step"] = dt
+    sim = Simulation.from_dict(raw, arch="cpu", precision="f64")
+    x = sim.positions()
+    k = 2 * np.pi / L
+    sim.state.v.from_numpy(np.stack([U * np.sin(k * x[:, 0]) * np.cos(k * x[:, 1]),
+                                     -U * np.cos(k * x[:, 0]) * np.sin(k * x[:, 1])], axis=1))
+    sim.fluid.compute_density_rate()
+    sim.fluid.compute_acceleration()
+    sim.run(until=T_END)
+    values = sim.probe_values()
+    return np.array([values[c] for c in sorted(values)])
+
+
+@pytest.fixture(scope="module")
+def errors():
+    try:
+        ref = probe_state(REFERENCE_STEP)
+        return [np.abs(probe_state(dt) - ref).max() for dt in STEPS]
+    finally:
+        backend.init("cpu", "f32")
+
+
+def test_second_order_in_time(errors):
+    ratios = [a / b for a, b in zip(errors, errors[1:])]
+    assert all(r > 3.0 for r in ratios), (errors, ratios)
