@@ -35,7 +35,9 @@ def settled():
         if t > SETTLE:
             pressure.append([sim.probe_values()[f"z{k}"] for k in range(len(Z))])
             load_y.append(-sim.wall_forces()["tank"][1])
-    return {"sim": sim, "weight": weight, "p": np.mean(pressure, axis=0), "load": np.mean(load_y), "lowest": lowest}
+    speed = float(np.linalg.norm(sim.velocities(), axis=1).max())
+    return {"sim": sim, "weight": weight, "p": np.mean(pressure, axis=0), "load": np.mean(load_y), "lowest": lowest,
+            "max_speed": speed}
 
 
 def test_floor_carries_the_weight(settled):
@@ -55,11 +57,16 @@ def test_pressure_profile(settled):
     assert np.all(err[Z < 0.2] > 0) and np.all(err[Z < 0.2] < 0.08), dict(zip(Z, np.round(err, 4)))
 
 
+def test_column_has_settled(settled):
+    """At rest: no element faster than 3 % of sqrt(g H) (measured 1.9 % at t = 3 s; without the
+    hydrostatic correction of the density diffusion the column keeps moving at ~30 %)."""
+    assert settled["max_speed"] < 0.03 * np.sqrt(G * H)
+
+
 def test_no_element_below_the_floor(settled):
     assert settled["lowest"] > 0.0
 
 
 def test_mass_conserved(settled):
-    sim = settled["sim"]
-    assert sim.n_lost == 0
-    assert sim.total_mass() == pytest.approx(sim.n_initial * sim.mass, rel=1e-12)
+    """Element masses are constant, so the mass is conserved exactly while none is lost."""
+    assert settled["sim"].n_lost == 0

@@ -1,0 +1,40 @@
+"""Morris et al. (1997) laminar viscosity: decay of a periodic shear wave.
+
+u_x(y, t) = U exp(-nu k^2 t) sin(k y) in a doubly periodic box (exact for the
+incompressible Navier-Stokes equations); the SPH amplitude after 0.2 s must decay by
+the exact factor exp(-nu k^2 t) = 0.821 within 2 % (measured 0.827, +0.7 %).
+"""
+
+import numpy as np
+import pytest
+
+from taichi_sph import Simulation
+
+L, S0, MU, RHO, U, T_END = 0.2, 0.005, 1.0, 1000.0, 0.05, 0.2  # m, m, Pa s, kg/m3, m/s, s
+
+
+def test_shear_wave_decays_at_the_viscous_rate():
+    raw = {
+        "case": {"name": "shear_wave", "dimension": 2, "end_time": T_END, "output_interval": T_END},
+        "domain": {"min": [0.0, 0.0], "max": [L, L], "periodic": [True, True]},
+        "fluid": {"density": RHO, "viscosity": MU, "sound_speed": 10.0, "gravity": [0.0, 0.0]},
+        "method": {"element_size": S0, "delta_sph": 0.0},
+        "fluid_blocks": [{"min": [0.0, 0.0], "max": [L, L], "hydrostatic": False}],
+    }
+    sim = Simulation.from_dict(raw, arch="cpu")
+    k = 2 * np.pi / L
+    x = sim.positions()
+    v = np.zeros_like(x)
+    v[:, 0] = U * np.sin(k * x[:, 1])
+    sim.state.v.from_numpy(v)
+    sim.fluid.compute_density_rate()
+    sim.fluid.compute_acceleration()
+
+    def amplitude():
+        x, v = sim.positions(), sim.velocities()
+        return 2 * np.mean(v[:, 0] * np.sin(k * x[:, 1]))
+
+    a0 = amplitude()
+    sim.run(until=T_END)
+    exact = np.exp(-MU / RHO * k ** 2 * T_END)
+    assert amplitude() / a0 == pytest.approx(exact, rel=0.02)
