@@ -16,6 +16,10 @@ import taichi as ti
 ARCHES = ("auto", "cpu", "gpu")
 PRECISIONS = ("f32", "f64")
 
+class BackendUnavailable(ValueError):
+    """The asked-for arch cannot run here (bad input, not a run failure)."""
+
+
 _current: dict = {"arch": None, "precision": None, "resolved": None, "generation": 0}
 
 
@@ -54,7 +58,8 @@ def init(arch: str = "auto", precision: str = "f32", *, cpu_threads: int | None 
         target = _resolve_gpu()
         if target is None:
             if arch == "gpu":
-                raise RuntimeError("arch 'gpu' was asked for but no GPU backend (CUDA, Metal, Vulkan) works here")
+                raise BackendUnavailable("--arch gpu: expected a working GPU backend (CUDA, Metal or Vulkan), "
+                                         "found none; use --arch cpu or auto")
             target = ti.cpu
     kwargs = dict(
         arch=target,

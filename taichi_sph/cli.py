@@ -20,6 +20,7 @@ import os
 import sys
 from pathlib import Path
 
+from .backend import BackendUnavailable
 from .config import CaseError, load
 
 PROG = "taichi-sph"
@@ -69,7 +70,10 @@ def _build(config, args):
 
     quiet = getattr(args, "quiet", False)
     with open(os.devnull, "w") as null, contextlib.redirect_stdout(null if quiet else sys.stderr):
-        return Simulation(config, arch=args.arch, precision=args.precision)
+        sim = Simulation(config, arch=args.arch, precision=args.precision)
+    for text in sim.warnings:
+        print(f"{PROG}: warning: {text}", file=sys.stderr)
+    return sim
 
 
 def _bytes(n: float) -> str:
@@ -154,7 +158,7 @@ def _cmd_run(args) -> int:
             bar.close()
     if not args.quiet:
         print(format_summary(summary, out))
-    if summary.get("max_mach", 0.0) > MACH_LIMIT:
+    if summary["stopped"] != "nan" and summary.get("max_mach", 0.0) > MACH_LIMIT:
         print(f"{PROG}: warning: the fastest element reached Mach {summary['max_mach']:.2f} (> {MACH_LIMIT}): "
               f"density errors grow with Mach^2; raise [fluid] sound_speed", file=sys.stderr)
     if summary["stopped"] != "end_time":
@@ -195,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 2
     try:
         return args.func(args)
-    except CaseError as exc:
+    except (CaseError, BackendUnavailable) as exc:
         _error(str(exc))
         return 2
     except KeyboardInterrupt:

@@ -82,7 +82,7 @@ class _Checker:
             if key.choices and v not in key.choices:
                 self.fail(where, "one of " + ", ".join(map(str, key.choices)), v)
             return v
-        if kind in ("float", "pos_float", "nonneg_float"):
+        if kind in ("pos_float", "nonneg_float"):
             if not self._is_number(v):
                 self.fail(where, f"a number [{key.unit}]", v)
             if kind == "pos_float" and not v > 0:
@@ -142,10 +142,6 @@ class _Checker:
             else:
                 out[key.name] = key.default
         return out
-
-
-def _lattice_counts(lo, hi, s0):
-    return [max(0, int(math.floor((b - a) / s0 + 1e-6))) for a, b in zip(lo, hi)]
 
 
 def validate(raw: dict, source: str = "<dict>", base_dir: Path | None = None) -> "CaseConfig":
@@ -224,7 +220,7 @@ def _cross_check(chk: _Checker, v: dict, dim: int) -> None:
             if b.min[a] < lo[a] - tol or b.max[a] > hi[a] + tol:
                 chk.fail(where + " min/max", f"a block inside the domain {list(lo)}..{list(hi)}",
                          f"{list(b.min)}..{list(b.max)}")
-        if 0 in _lattice_counts(b.min, b.max, s0):
+        if any((b.max[a] - b.min[a]) < s0 * (1 - 1e-6) for a in range(dim)):
             chk.fail(where + " min/max", f"a block at least one element_size ({s0:g} m) wide on every axis",
                      f"{list(b.min)}..{list(b.max)}")
         for j in range(i):
@@ -345,30 +341,33 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "<dict>") -> 
     return raw
 
 
+def toml_value(v) -> str:
+    """A Python value (bool, number, string, list, dict; numpy scalars too) as a TOML literal."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
+    if hasattr(v, "__len__"):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if hasattr(v, "item"):  # numpy scalar
+        v = v.item()
+    return repr(v) if isinstance(v, float) else str(v)
+
+
 def to_toml(raw: dict) -> str:
     """Serialise a raw case dict back to TOML (for copying the effective case into the run)."""
-    def fmt(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, float):
-            return repr(v)
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(fmt(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{k} = {fmt(x)}" for k, x in v.items()) + " }"
-        return str(v)
 
     lines = []
     for name, sec in raw.items():
         if isinstance(sec, list):
             for item in sec:
                 lines.append(f"[[{name}]]")
-                lines += [f"{k} = {fmt(x)}" for k, x in item.items()]
+                lines += [f"{k} = {toml_value(x)}" for k, x in item.items()]
                 lines.append("")
         else:
             lines.append(f"[{name}]")
-            lines += [f"{k} = {fmt(x)}" for k, x in sec.items()]
+            lines += [f"{k} = {toml_value(x)}" for k, x in sec.items()]
             lines.append("")
     return "\n".join(lines)

@@ -10,6 +10,8 @@ the free surface) reports NaN.
 import numpy as np
 import taichi as ti
 
+from .backend import numpy_real
+
 EMPTY_SHEPARD = 0.1  # sum_j V_j W_j below this: the probe is out of the fluid
 
 
@@ -28,8 +30,7 @@ class ProbeSet:
         # [shepard sum, pressure, density, velocity...]
         self.values = ti.Vector.field(3 + dim, real, n)
         if self.n:
-            self.position.from_numpy(np.array([p.position for p in self.configs],
-                                              np.float32 if real == ti.f32 else np.float64))
+            self.position.from_numpy(np.array([p.position for p in self.configs], numpy_real()))
 
     @ti.func
     def _pair(self, i, j, xij, r2, acc: ti.template()):

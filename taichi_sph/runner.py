@@ -64,18 +64,9 @@ def _next_multiple(t: float, interval: float, tol: float) -> float:
     return (math.floor((t + tol) / interval) + 1) * interval
 
 
-def _advance(sim, target: float, tol: float, meter: _Meter) -> None:
-    """Step until sim.time == target [s]; the last two steps share the remainder evenly."""
-    while target - sim.time > tol:
-        remaining = target - sim.time
-        dt = sim.time_step
-        max_dt = None
-        if remaining <= dt:
-            max_dt = remaining
-        elif remaining < 2 * dt:
-            max_dt = 0.5 * remaining  # no sliver of a step just before the target
-        sim.step(max_dt)
-        meter.after_step(sim)
+def _advance(sim, target: float, meter: _Meter) -> None:
+    """Step until sim.time == target [s] (Simulation.run lands on it without slivers)."""
+    sim.run(until=target, callback=meter.after_step)
 
 
 def run_case(sim, out_dir, end_time: float | None = None, progress=None) -> dict:
@@ -108,7 +99,7 @@ def run_case(sim, out_dir, end_time: float | None = None, progress=None) -> dict
             recorder.write_frame(sim)
             t_hist, t_frame = _next_multiple(sim.time, hist_int, tol), _next_multiple(sim.time, out_int, tol)
             while end - sim.time > tol:
-                _advance(sim, min(t_hist, t_frame, end), tol, meter)
+                _advance(sim, min(t_hist, t_frame, end), meter)
                 done = end - sim.time <= tol
                 if done or sim.time >= t_hist - tol:
                     recorder.write_history(sim)

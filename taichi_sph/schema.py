@@ -6,7 +6,7 @@ and ``taichi-sph schema`` prints it as the Markdown reference in the README.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 REQUIRED = object()  # sentinel: the key has no default
 
@@ -29,7 +29,6 @@ class Section:
     keys: tuple
     array: bool = False  # [[name]] array of tables
     required: bool = True
-    extra: dict = field(default_factory=dict)
 
     def key(self, name: str) -> Key | None:
         for k in self.keys:
@@ -135,7 +134,6 @@ KIND_TEXT = {
     "int": "integer",
     "pos_float": "number > 0",
     "nonneg_float": "number >= 0",
-    "float": "number",
     "bool": "true/false",
     "choice": "string",
     "vec": "list of D numbers",

@@ -15,8 +15,16 @@ WALL_CLEARANCE = 0.5  # lattice points kept at >= 0.5 s0 from every wall
 CLEARANCE_TOLERANCE = 1e-6  # relative to s0: a point exactly s0/2 away is kept
 
 
+WHOLE_TOLERANCE = 1e-6  # relative: a block this close to a whole number of spacings is whole
+
+
+def lattice_counts(lo, hi, s0) -> list[int]:
+    """Elements per axis of a block [lo, hi] filled at spacing s0."""
+    return [max(1, int(np.floor((b - a) / s0 + WHOLE_TOLERANCE))) for a, b in zip(lo, hi)]
+
+
 def lattice(lo, hi, s0):
-    counts = [max(1, int(np.floor((b - a) / s0 + 1e-6))) for a, b in zip(lo, hi)]
+    counts = lattice_counts(lo, hi, s0)
     axes = [a + s0 * (np.arange(n) + 0.5) for a, n in zip(lo, counts)]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.stack([m.ravel() for m in mesh], axis=1)
@@ -39,21 +47,35 @@ def density_from_pressure(p, rho0, c, eos, gamma):
     return rho0 + p / (c * c)
 
 
-def seed(config, shapes):
-    """(positions, velocities, densities) as float64 arrays."""
+def seed(config, shapes, warnings: list | None = None):
+    """(positions, velocities, densities) as float64 arrays.
+
+    Raises CaseError for a block that keeps no element; appends to `warnings` for a
+    block that is not a whole number of spacings long (its far faces get a wider gap)."""
+    from .config import CaseError
     dim = config.case.dimension
     s0 = config.method.element_size
     fl = config.fluid
     g = np.asarray(fl.gravity, float)
     gnorm = np.linalg.norm(g)
     xs, vs, rs = [], [], []
-    for block in config.fluid_blocks:
+    for k, block in enumerate(config.fluid_blocks):
+        where = f"{config.source}: [[fluid_blocks]] #{k + 1}"
+        counts = lattice_counts(block.min, block.max, s0)
+        gaps = [(b - a) - n * s0 for a, b, n in zip(block.min, block.max, counts)]
+        if warnings is not None and any(g > WHOLE_TOLERANCE * s0 * n for g, n in zip(gaps, counts)):
+            warnings.append(f"{where}: the block is not a whole number of element_size ({s0:g} m) long "
+                            f"(left over per axis: {', '.join(f'{g:.3g}' for g in gaps)} m); the gap at its "
+                            f"max faces is wider than s0/2")
         pts = lattice(block.min, block.max, s0)
         keep = np.ones(len(pts), bool)
         for shape, wall in zip(shapes, config.walls):
             d = fluid_distance(shape, wall.fluid_side, pts)
             keep &= d >= (WALL_CLEARANCE - CLEARANCE_TOLERANCE) * s0
         pts = pts[keep]
+        if len(pts) == 0:
+            raise CaseError(f"{where} min/max: expected a block with room for fluid, but every lattice point "
+                            f"is within s0/2 of a wall or on its solid side")
         rho = np.full(len(pts), fl.density)
         if block.hydrostatic and gnorm > 0 and len(pts):
             up = -g / gnorm

@@ -12,24 +12,28 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
 
 from . import backend
-from .config import CaseError, apply_overrides, load, validate
+from .config import CaseError, apply_overrides, load, toml_value, validate
 from .fluid import FluidModel
 from .integrator import NO_PARTICLES, Stepper
 from .kernels import SmoothingKernel
 from .neighbors import CellGrid
 from .probes import ProbeSet
-from .seeding import seed
+from .seeding import lattice_counts, seed
 from .state import ParticleState
 from .walls.field import WallSet
 from .walls.geometry import contact_surfaces, make_shape
 from .walls.sdf import grid_extent, voxelise
 
 VOXEL_MARGIN_CELLS = 2  # extra voxels around a wall's grid beyond the contact/kernel range
+MEMORY_FRACTION = 0.8  # a case may plan for at most this share of the machine's memory
+HOST_BYTES_PER_ELEMENT = 400  # seeding arrays (float64) plus the Taichi fields, per element
+HOST_BYTES_PER_NODE = 8 * 4 * 6  # float64 closest-point temporaries while voxelising, per node
 
 # keys that `set()` may change on a built simulation (no recompilation, no reallocation)
 RUNTIME_KEYS = {
@@ -48,36 +52,38 @@ class SimulationError(RuntimeError):
 
 class Simulation:
     def __init__(self, config, arch: str = "auto", precision: str = "f32"):
-        self.backend = backend.init(arch, precision)
-        self._generation = backend.generation()
         self.config = config
         cfg = config
         dim = cfg.case.dimension
         self.dim = dim
-        real = backend.real_dtype()
         s0 = cfg.method.element_size
         self.element_size = s0
         self.mass = cfg.fluid.density * s0 ** dim  # [kg] (2D: kg per m depth)
+        self.warnings: list[str] = []  # things the user should know; the CLI prints them
 
-        self.shapes = [make_shape(w) for w in cfg.walls]
-        x0, v0, rho0 = seed(cfg, self.shapes)
-        if len(x0) == 0:
-            raise CaseError(f"{cfg.source}: [[fluid_blocks]]: expected blocks that hold fluid, "
-                            f"but every lattice point lies within s0/2 of a wall")
-        self.n_initial = len(x0)
-
+        # host side first: sizes and geometry are checked before Taichi allocates anything
         self.kernel = SmoothingKernel(cfg.method.kernel, dim, cfg.method.kernel_distance_factor * s0)
+        _check_element_count(cfg)
         reach = max([self.kernel.radius] + [max(w.normal_distance_factor, w.tangential_distance_factor) * s0
                                              for w in cfg.walls])
-        self.voxel_grids, sides, owners = [], [], []
+        self._reach = reach  # [m] contact range the wall grids were built for
+        surfaces = []  # (shape, side, owner, lo, hi, voxel)
         for k, w in enumerate(cfg.walls):
             margin = reach + VOXEL_MARGIN_CELLS * w.voxel_size
             for shape, side in contact_surfaces(w):
                 lo, hi = grid_extent(shape, cfg.domain.min, cfg.domain.max, margin)
-                self.voxel_grids.append(voxelise(shape, lo, hi, w.voxel_size))
-                sides.append(side)
-                owners.append(k)
+                surfaces.append((shape, side, k, lo, hi, w.voxel_size))
+            _check_wall(cfg, k, [sf for sf in surfaces if sf[2] == k], margin)
+        self.shapes = [make_shape(w) for w in cfg.walls]
+        x0, v0, rho0 = seed(cfg, self.shapes, self.warnings)
+        self.n_initial = len(x0)
+        self.voxel_grids = [voxelise(shape, lo, hi, voxel) for shape, _, _, lo, hi, voxel in surfaces]
+        sides = [sf[1] for sf in surfaces]
+        owners = [sf[2] for sf in surfaces]
 
+        self.backend = backend.init(arch, precision)
+        self._generation = backend.generation()
+        real = backend.real_dtype()
         self.state = ParticleState(dim, self.n_initial, real)
         self.grid = CellGrid(dim, cfg.domain.min, cfg.domain.max, self.kernel.radius,
                              cfg.domain.periodic, self.n_initial)
@@ -100,10 +106,23 @@ class Simulation:
         self.steps = 0
         self.last_dt = 0.0
         self._update_static_limit()
+        self._warn_about_steps()
         self.grid.rebuild(self.state)
         self.fluid.compute_density_rate()
         self.fluid.compute_acceleration()
         self._dt = self._next_dt()
+
+    def _warn_about_steps(self):
+        cfg = self.config
+        lim = self.fluid.time_step_limits(cfg.method.time_step_factor, 0.0, float(np.linalg.norm(cfg.fluid.gravity)),
+                                          cfg.walls)
+        name, smallest = min(lim.items(), key=lambda kv: kv[1])
+        if cfg.method.fixed_time_step is not None and cfg.method.fixed_time_step > smallest:
+            self.warnings.append(f"{cfg.source}: [method] fixed_time_step = {cfg.method.fixed_time_step:g} s exceeds the "
+                                 f"{name} limit {smallest:.3g} s at rest: the run is likely to blow up")
+        if cfg.case.end_time < cfg.case.output_interval:
+            self.warnings.append(f"{cfg.source}: [case] output_interval ({cfg.case.output_interval:g} s) is longer than "
+                                 f"end_time ({cfg.case.end_time:g} s): frames at the start and the end only")
 
     # --- construction -------------------------------------------------------------
     @classmethod
@@ -186,9 +205,13 @@ class Simulation:
             allowed = ", ".join(sorted(f"{s}.{k}" for s, k in RUNTIME_KEYS))
             raise CaseError(f"{self.config.source}: {key}: cannot change on a built simulation "
                             f"(rebuild it); changeable keys: {allowed}")
-        text = _toml_literal(value)
+        text = toml_value(value)
         raw = apply_overrides(self.config.raw, [f"{key}={text}"], self.config.source)
         new = validate(raw, self.config.source, self.config.base_dir)
+        for w in new.walls:
+            if max(w.normal_distance_factor, w.tangential_distance_factor) * self.element_size > self._reach:
+                raise CaseError(f"{new.source}: {key}: expected a contact range within the {self._reach:g} m the "
+                                f"wall grids were built for (rebuild the simulation for more)")
         self.config = new
         self.fluid.set_parameters(new.fluid, new.method, new.walls)
         self._update_static_limit()
@@ -281,11 +304,42 @@ class Simulation:
                          self.element_size, self.dim)
 
 
-def _toml_literal(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return '"' + value + '"'
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_toml_literal(v) for v in value) + "]"
-    return repr(float(value)) if isinstance(value, (float, np.floating)) else str(value)
+def _memory_bytes() -> int:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # not POSIX: assume a laptop
+        return 8 << 30
+
+
+def _check_element_count(cfg) -> None:
+    """CaseError when the fluid blocks need more memory than the machine has."""
+    n = sum(math.prod(lattice_counts(b.min, b.max, cfg.method.element_size)) for b in cfg.fluid_blocks)
+    need = n * HOST_BYTES_PER_ELEMENT
+    if need > MEMORY_FRACTION * _memory_bytes():
+        raise CaseError(f"{cfg.source}: [method] element_size: expected a spacing whose {n:.3g} elements fit in "
+                        f"memory (~{need / 2**30:.3g} GiB needed, {_memory_bytes() / 2**30:.3g} GiB here), "
+                        f"got {cfg.method.element_size!r}")
+
+
+def _check_wall(cfg, k, surfaces, margin) -> None:
+    """CaseError for a wall whose grid misses the domain or does not fit in memory."""
+    wall = cfg.walls[k]
+    where = f"{cfg.source}: [[walls]] #{k + 1} ('{wall.name}')"
+    dlo = np.asarray(cfg.domain.min) - margin
+    dhi = np.asarray(cfg.domain.max) + margin
+    nodes = 0
+    for shape, _, _, lo, hi, voxel in surfaces:
+        misses = bool(np.any(hi < dlo) or np.any(lo > dhi))
+        if shape.bounds() is None:  # a plane: beside the domain when every corner is far on one side
+            corners = np.array(np.meshgrid(*zip(dlo, dhi), indexing="ij")).reshape(len(dlo), -1).T
+            _, phi = shape.closest(corners)
+            misses = bool(np.all(phi > margin) or np.all(phi < -margin))
+        if misses:
+            raise CaseError(f"{where}: expected a wall that reaches the domain {list(cfg.domain.min)}.."
+                            f"{list(cfg.domain.max)}; it is farther than the contact range from it")
+        nodes += math.prod(int(np.ceil((b - a) / voxel)) + 1 for a, b in zip(lo, hi))
+    need = nodes * HOST_BYTES_PER_NODE
+    if need > MEMORY_FRACTION * _memory_bytes():
+        raise CaseError(f"{where} voxel_size: expected a voxel whose {nodes:.3g} grid nodes fit in memory "
+                        f"(~{need / 2**30:.3g} GiB needed, {_memory_bytes() / 2**30:.3g} GiB here), "
+                        f"got {wall.voxel_size!r}")

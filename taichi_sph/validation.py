@@ -19,13 +19,14 @@ import numpy as np
 MAX_SHIFT = 0.3  # largest gate-opening delay absorbed in T (Martin & Moyce comparisons)
 FIT_RANGE = (1.0, 3.0)  # T range of the front comparison
 SPEED_RANGE = (1.5, 3.0)  # T range of the front-speed comparison
+SETTLED_FRACTION = 2.0 / 3.0  # the hydrostatic tank is compared over the last third of its run
 
 
 def load_martin_moyce(path) -> tuple[np.ndarray, np.ndarray]:
     """(T, Z) of both column widths of the n^2 = 2 series."""
-    data = np.loadtxt(path, delimiter=",", comments="#", skiprows=1 + sum(
-        1 for line in Path(path).read_text().splitlines() if line.startswith("#")))
-    return data[:, 2], data[:, 3]
+    lines = [line for line in Path(path).read_text().splitlines() if line and not line.startswith("#")]
+    rows = list(csv.DictReader(lines))
+    return np.array([float(r["T"]) for r in rows]), np.array([float(r["Z"]) for r in rows])
 
 
 def _slope(t, z):
@@ -76,11 +77,14 @@ def compare_dam_break(run_dir: Path, width: float, gravity: float, data: Path) -
         if len(pts):
             t.append(time * np.sqrt(2 * gravity / width))
             z.append(pts[:, 0].max() / width)
+    if not t or t[-1] < FIT_RANGE[1]:
+        raise ValueError(f"{run_dir}: the frames end before T = {FIT_RANGE[1]:g}: run the case to its end time")
     return front_fit(np.array(t), np.array(z), load_martin_moyce(data))
 
 
 def compare_hydrostatic(run_dir: Path, density: float, gravity: float, depth: float, settle: float) -> dict:
-    """Mean probe pressures after `settle` [s] against rho g (H - z), and the tank load."""
+    """Mean probe pressures after `settle` [s] against rho g (H - z) (density [kg/m3],
+    gravity [m/s2], depth H [m]), and the vertical load on the first wall (the tank)."""
     from .config import load
 
     case = load(run_dir / "case.toml")
@@ -88,6 +92,8 @@ def compare_hydrostatic(run_dir: Path, density: float, gravity: float, depth: fl
         rows = [r for r in csv.DictReader(f) if float(r["time"]) > settle]
     with open(run_dir / "walls.csv") as f:
         wrows = [r for r in csv.DictReader(f) if float(r["time"]) > settle]
+    if not rows or not wrows:
+        raise ValueError(f"{run_dir}: no history after the settling time {settle:g} s: run the case to its end time")
     out = {"probes": {}}
     for p in case.probes:
         z = p.position[1]
@@ -110,17 +116,32 @@ def main(argv=None) -> int:
         return 2
     run_dir = Path(argv[0])
     summary = json.loads((run_dir / "summary.json").read_text())
+    try:
+        return _report(run_dir, summary)
+    except ValueError as exc:
+        print(f"taichi-sph: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _report(run_dir: Path, summary: dict) -> int:
+    from .config import load
+
     root = Path(__file__).resolve().parents[1]
+    case = load(run_dir / "case.toml")
+    block = case.fluid_blocks[0]
+    gravity = float(np.linalg.norm(case.fluid.gravity))
     if summary["case"].startswith("dam_break_2d"):
-        r = compare_dam_break(run_dir, 1.0, 9.81, root / "cases" / "data" / "martin_moyce_1952_surge_front_n2_2.csv")
+        width = block.max[0] - block.min[0]
+        r = compare_dam_break(run_dir, width, gravity, root / "cases" / "data" / "martin_moyce_1952_surge_front_n2_2.csv")
         print(f"Martin & Moyce (1952), n^2 = 2, surge front Z(T) for {FIT_RANGE[0]} < T < {FIT_RANGE[1]}:")
         print(f"  unshifted: max {100 * r['unshifted_max_rel_error']:.1f} %, mean {100 * r['unshifted_mean_rel_error']:.1f} %")
         print(f"  best shift dT = {r['shift']:.3f}: max {100 * r['max_rel_error']:.1f} %")
         print(f"  front speed dZ/dT ({SPEED_RANGE[0]} < T < {SPEED_RANGE[1]}): {r['speed_sim']:.3f} vs "
               f"{r['speed_exp']:.3f} ({100 * r['speed_rel_error']:.1f} %)")
     elif summary["case"].startswith("hydrostatic_tank_2d"):
-        r = compare_hydrostatic(run_dir, 1000.0, 9.81, 1.0, 2.0)
-        print("Hydrostatic tank, means over t > 2 s:")
+        settle = SETTLED_FRACTION * case.case.end_time
+        r = compare_hydrostatic(run_dir, case.fluid.density, gravity, block.max[1] - block.min[1], settle)
+        print(f"Hydrostatic tank, means over t > {settle:g} s:")
         for name, p in r["probes"].items():
             print(f"  {name:<16} z = {p['z']:.3f} m  p = {p['p']:9.1f} Pa  exact {p['exact']:9.1f} Pa  "
                   f"({100 * p['error_of_rho_g_H']:+.2f} % of rho g H)")

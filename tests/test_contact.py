@@ -16,7 +16,7 @@ import pytest
 from scipy.optimize import brentq
 
 from taichi_sph import Simulation
-from taichi_sph.walls.contact import damping, stiffness
+from taichi_sph.walls.contact import stiffness
 
 S0 = 0.01  # m
 C = 10.0  # m/s
@@ -111,7 +111,6 @@ def test_rebound_matches_spring_dashpot(damping_factor):
     h_n = FN * S0
     k = stiffness(FK, 1000.0, C, S0, dim)
     omega = math.sqrt(k / sim.mass)
-    assert damping(damping_factor, sim.mass, k) == pytest.approx(damping_factor * 2 * math.sqrt(sim.mass * k))
     y_prev, v_prev = sim.positions()[0, 1], sim.velocities()[0, 1]
     v_in = v_out = None
     max_overlap = 0.0

@@ -10,26 +10,16 @@ Stiffness (2-50)::
     K = f_k rho_i c^2 s0^(D-2)               [N/m in 3D; N/m per m depth in 2D]
 
 Damping (interpretation fixed in WALLS.md): C = f_d 2 sqrt(m_i K), f_d the fraction of
-critical damping.  Free slip: no tangential force.  The plain-Python functions here are
-the closed forms the tests use; the ``ti.func`` is what the solver runs.
+critical damping.  Free slip: no tangential force.  ``stiffness`` is (2-50) for the
+host (info, tests); the ``ti.func`` is what the solver runs.
 """
 
 
-import math
-
 import taichi as ti
-
-BOUNDARY_CODES = {"free_slip": 0}
-
 
 def stiffness(stiffness_factor: float, density: float, sound_speed: float, element_size: float, dim: int) -> float:
     """K of eq. (2-50) [N/m (3D), N/m per m (2D)]."""
     return stiffness_factor * density * sound_speed ** 2 * element_size ** (dim - 2)
-
-
-def damping(damping_factor: float, mass: float, k: float) -> float:
-    """C = f_d 2 sqrt(m K) [N s/m]."""
-    return damping_factor * 2.0 * math.sqrt(mass * k)
 
 
 @ti.func

@@ -9,6 +9,8 @@ and start index are small fields.  Outside a wall's grid the sample reports no c
 import numpy as np
 import taichi as ti
 
+from ..backend import numpy_real
+
 SIDE_CODE = {"outside": 1, "inside": -1, "both": 0}
 MIN_OFFSET = 1e-9  # [m] an element this close to the surface has no defined normal
 
@@ -35,7 +37,7 @@ class WallSet:
         self.shift = ti.Vector.field(dim, real, max(1, n_walls))
         self.velocity = ti.Vector.field(dim, real, max(1, n_walls))
         if self.n_surfaces:
-            npr = np.float32 if real == ti.f32 else np.float64
+            npr = numpy_real()
             self.phi.from_numpy(np.concatenate([g.phi for g in grids]).astype(npr))
             self.offset.from_numpy(np.concatenate([g.offset for g in grids]).astype(npr))
             self.origin.from_numpy(np.stack([g.origin for g in grids]).astype(npr))
