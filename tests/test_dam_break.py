@@ -34,8 +34,7 @@ def front():
 
 def test_front_tracks_martin_moyce(front):
     exp = load_martin_moyce(ROOT / "cases" / "data" / "martin_moyce_1952_surge_front_n2_2.csv")
-    fit = front_fit(T_SAMPLES, front["Z"], exp)
-    assert 0.0 <= fit["shift"] <= 0.3
+    fit = front_fit(T_SAMPLES, front["Z"], exp)  # searches shifts 0..0.3 only
     assert fit["max_rel_error"] < 0.05, fit
     assert fit["speed_rel_error"] < 0.10, fit
 

@@ -38,6 +38,8 @@ CONFIGS = {
     "2d_periodic_y": (2, (0.0, 0.0), (0.625, 0.5), 0.1, (False, True), 500, 9),
     "3d_periodic_yz": (3, (-0.5, 0.0, 0.0), (0.0, 0.5, 0.375), 0.12, (False, True, True), 700, 8),
     "3d_periodic_xz": (3, (0.0, -0.125, 0.0), (0.5, 0.5, 0.5), 0.14, (True, False, True), 900, 10),
+    "2d_bounded": (2, (0.0, -0.2), (0.6, 0.4), 0.1, (False, False), 600, 10),
+    "3d_bounded": (3, (0.0, 0.0, -0.1), (0.4, 0.5, 0.4), 0.12, (False, False, False), 800, 10),
 }
 PARAMS = sorted(CONFIGS)
 
@@ -244,6 +246,8 @@ def test_neighbour_lists_match_brute_force(built):
 
 def test_periodic_pairs_are_found_across_the_seam(built):
     """At least some pairs are only neighbours through a periodic image."""
+    if not any(built["grid"].periodic):
+        pytest.skip("no periodic axis")
     col, st = built["col"], built["state"]
     n = int(st.n_active[None])
     x = st.to_numpy("x").astype(np.float64)

@@ -2,7 +2,9 @@
 
 u_x(y, t) = U exp(-nu k^2 t) sin(k y) in a doubly periodic box (exact for the
 incompressible Navier-Stokes equations); the SPH amplitude after 0.2 s must decay by
-the exact factor exp(-nu k^2 t) = 0.821 within 2 % (measured 0.827, +0.7 %).
+the exact factor exp(-nu k^2 t) = 0.821 within 2 %.  Measured: wendland 0.827 (+0.7 %),
+wendland with the linear EOS 0.827, quintic 0.822 (+0.2 %), cubic 0.764 (-7 %, a known
+defect, marked xfail).
 """
 
 import numpy as np
@@ -13,12 +15,19 @@ from taichi_sph import Simulation
 L, S0, MU, RHO, U, T_END = 0.2, 0.005, 1.0, 1000.0, 0.05, 0.2  # m, m, Pa s, kg/m3, m/s, s
 
 
-def test_shear_wave_decays_at_the_viscous_rate():
+@pytest.mark.parametrize("kernel,eos", [
+    ("wendland", "tait"), ("wendland", "linear"), ("quintic", "tait"),
+    pytest.param("cubic", "tait", marks=pytest.mark.xfail(strict=True, reason=(
+        "measured decay 0.764 against 0.821: the cubic spline's Morris viscosity at h = 1.3 s0 "
+        "overdamps the wave by 7 %; not investigated yet"))),
+])
+def test_shear_wave_decays_at_the_viscous_rate(kernel, eos):
     raw = {
         "case": {"name": "shear_wave", "dimension": 2, "end_time": T_END, "output_interval": T_END},
         "domain": {"min": [0.0, 0.0], "max": [L, L], "periodic": [True, True]},
-        "fluid": {"density": RHO, "viscosity": MU, "sound_speed": 10.0, "gravity": [0.0, 0.0]},
-        "method": {"element_size": S0, "delta_sph": 0.0},
+        "fluid": {"density": RHO, "viscosity": MU, "sound_speed": 10.0, "gravity": [0.0, 0.0],
+                  "equation_of_state": eos},
+        "method": {"element_size": S0, "delta_sph": 0.0, "kernel": kernel},
         "fluid_blocks": [{"min": [0.0, 0.0], "max": [L, L], "hydrostatic": False}],
     }
     sim = Simulation.from_dict(raw, arch="cpu")
