@@ -64,14 +64,9 @@ def main():
     ap.add_argument("--profile", action="store_true", help="Taichi kernel profiler (slows the run)")
     args = ap.parse_args()
     if args.profile:
-        import taichi as ti
-
         from taichi_sph import backend
 
-        backend.init(args.arch)
-        ti.reset()
-        ti.init(arch=ti.cpu if args.arch == "cpu" else ti.gpu, kernel_profiler=True, log_level=ti.WARN)
-        backend._current.update(arch=args.arch, precision="f32", resolved=args.arch)
+        backend.init(args.arch, kernel_profiler=True)  # the simulations reuse this initialisation
     print(f"{'case':<22}{'s0 [m]':>9}{'particles':>11}{'steps':>7}{'p-steps/s':>12}{'B/particle':>11}{'peak MiB':>10}")
     for dim in args.dim or (2, 3):
         case, sizes = RESOLUTIONS[dim]

@@ -20,7 +20,7 @@ class BackendUnavailable(ValueError):
     """The asked-for arch cannot run here (bad input, not a run failure)."""
 
 
-_current: dict = {"arch": None, "precision": None, "resolved": None, "generation": 0}
+_current: dict = {"arch": None, "precision": None, "resolved": None, "generation": 0, "profiler": False}
 
 
 def _resolve_gpu() -> object | None:
@@ -37,18 +37,22 @@ def _resolve_gpu() -> object | None:
     return None
 
 
-def init(arch: str = "auto", precision: str = "f32", *, cpu_threads: int | None = None) -> str:
+def init(arch: str = "auto", precision: str = "f32", *, cpu_threads: int | None = None,
+         kernel_profiler: bool | None = None) -> str:
     """Initialise Taichi; return the backend in use (``"x64"``, ``"cuda"``, ...).
 
     arch: ``"auto"`` (CUDA/Metal/Vulkan when present, else CPU), ``"cpu"`` or ``"gpu"``
     (error when no GPU backend works).  precision: ``"f32"`` (default) or ``"f64"``, the
-    type of every real-valued field and literal.
+    type of every real-valued field and literal.  kernel_profiler: Taichi's per-kernel
+    timing (benchmarks only; it slows every launch); None keeps the current setting.
     """
     if arch not in ARCHES:
         raise ValueError(f"arch must be one of {ARCHES}, got {arch!r}")
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
-    if _current["arch"] == arch and _current["precision"] == precision:
+    if kernel_profiler is None:
+        kernel_profiler = _current["profiler"]
+    if _current["arch"] == arch and _current["precision"] == precision and _current["profiler"] == kernel_profiler:
         return _current["resolved"]
     if _current["arch"] is not None:
         ti.reset()
@@ -67,12 +71,13 @@ def init(arch: str = "auto", precision: str = "f32", *, cpu_threads: int | None 
         default_ip=ti.i32,
         log_level=ti.WARN,
         offline_cache=True,
+        kernel_profiler=kernel_profiler,
     )
     threads = cpu_threads or int(os.environ.get("TAICHI_SPH_CPU_THREADS", "0")) or None
     if threads and target == ti.cpu:
         kwargs["cpu_max_num_threads"] = threads
     ti.init(**kwargs)
-    _current.update(arch=arch, precision=precision, resolved=str(target).split(".")[-1])
+    _current.update(arch=arch, precision=precision, resolved=str(target).split(".")[-1], profiler=kernel_profiler)
     _current["generation"] += 1
     return _current["resolved"]
 
