@@ -13,12 +13,10 @@ import os
 
 import taichi as ti
 
+from .config import BackendUnavailable
+
 ARCHES = ("auto", "cpu", "gpu")
 PRECISIONS = ("f32", "f64")
-
-class BackendUnavailable(ValueError):
-    """The asked-for arch cannot run here (bad input, not a run failure)."""
-
 
 _current: dict = {"arch": None, "precision": None, "resolved": None, "generation": 0, "profiler": False}
 

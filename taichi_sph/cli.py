@@ -20,8 +20,7 @@ import os
 import sys
 from pathlib import Path
 
-from .backend import BackendUnavailable
-from .config import CaseError, load
+from .config import BackendUnavailable, CaseError, load
 
 PROG = "taichi-sph"
 MACH_LIMIT = 0.1  # weakly compressible SPH keeps density errors ~Mach^2 below 1 %

@@ -26,6 +26,10 @@ class CaseError(ValueError):
     """A case file (or dict) that cannot be run; the message names file and key."""
 
 
+class BackendUnavailable(ValueError):
+    """The asked-for arch cannot run here (bad input, not a run failure)."""
+
+
 _NAME_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
 
 # One frozen dataclass per section, generated from the schema so the two cannot drift.
