@@ -22,10 +22,15 @@ than ``COINCIDENT_FACTOR * h`` is skipped (two elements on one point have no dir
 
 import math
 
+import numpy as np
 import taichi as ti
 
 from .walls.contact import normal_force
 
+PLANE_TABLE_SIZE = 128  # intervals of the W_plane(d) table on [0, R]
+CORRECTION_RAMP = 0.5  # [s0] the wall pressure correction blends in over this width beyond h_n,
+                       # so the wall force stays continuous (tuned: 0.5 and 1.0 are both stable,
+                       # 0.5 gives the smaller near-wall error in the hydrostatic tank)
 ETA2_FACTOR = 0.01  # eta^2 = 0.01 h^2, Monaghan (1992) / Morris et al. (1997)
 COINCIDENT_FACTOR = 1e-6  # pairs closer than this times h are skipped
 CONTACT_DENSITY_MARGIN = 1.05  # K of the time-step limit taken at 1.05 rho0
@@ -75,6 +80,12 @@ class FluidModel:
         # midpoint of the density drift: half the step [s] and rho(n+1/2) [kg/m3]
         self.half_dt = ti.field(real, ())
         self.rho_half = ti.field(real, state.capacity)
+        # wall pressure correction (schema: method.wall_pressure_correction)
+        self.wall_pressure_correction = bool(method.wall_pressure_correction)
+        self.plane_w = ti.field(real, PLANE_TABLE_SIZE + 1)  # W_plane on [0, R] [1/m]
+        if self.wall_pressure_correction:
+            table = kernel.plane_integral(np.linspace(0.0, kernel.radius, PLANE_TABLE_SIZE + 1))
+            self.plane_w.from_numpy(table.astype(self.plane_w.to_numpy().dtype))
         self.set_parameters(fluid, method, wall_configs)
 
     # --- parameters ---------------------------------------------------------------
@@ -143,8 +154,20 @@ class FluidModel:
             acc += a
 
     @ti.func
+    def plane_kernel_integral(self, d):
+        """W_plane(d) [1/m], linear in the table; 0 beyond the kernel radius."""
+        u = ti.max(d, 0.0) / self.kernel.radius * PLANE_TABLE_SIZE
+        val = 0.0
+        if u < PLANE_TABLE_SIZE:
+            k = ti.cast(ti.floor(u), ti.i32)
+            t = u - k
+            val = (1.0 - t) * self.plane_w[k] + t * self.plane_w[k + 1]
+        return val
+
+    @ti.func
     def wall_force_on(self, i):
-        """Sum of wall contact forces on element i [N]; adds the reactions to the walls."""
+        """Sum of wall forces on element i [N] (contact, and the pressure correction
+        when it is on); adds the reactions to the walls."""
         st = self.state
         f = ti.Vector.zero(float, self.dim)
         rho_i = st.rho[i]
@@ -158,6 +181,14 @@ class FluidModel:
                 f += fw
                 self.wall_force[w] -= fw
                 self.wall_contacts[w] += 1
+            if ti.static(self.wall_pressure_correction):
+                # beyond the spring's reach, push as the cut-off neighbours would (mirror
+                # pressure p_j = p_i); inside it the spring already carries the element
+                if hit and d > self.wall_hn[w] and d < self.kernel.radius:
+                    ramp = ti.min((d - self.wall_hn[w]) / (CORRECTION_RAMP * self.s0), 1.0)
+                    fp = (ramp * 2.0 * ti.max(st.p[i], 0.0) * self.mass / rho_i * self.plane_kernel_integral(d)) * n
+                    f += fp
+                    self.wall_force[w] -= fp
         return f
 
     @ti.kernel

@@ -102,3 +102,34 @@ class SmoothingKernel:
         else:
             val = self.dw(r) / r
         return val
+
+    @ti.kernel
+    def _fill_w(self, r: ti.types.ndarray(), out: ti.types.ndarray()):
+        for k in range(r.shape[0]):
+            out[k] = self.w(r[k])
+
+    def w_host(self, r):
+        """W at the radii r [m] (numpy in and out), by the same ti.func the solver uses."""
+        import numpy as np
+
+        from .backend import numpy_real
+
+        r = np.ascontiguousarray(r, dtype=numpy_real())
+        out = np.zeros_like(r)
+        self._fill_w(r, out)
+        return out.astype(float)
+
+    def plane_integral(self, distances, samples: int = 2001):
+        """W_plane(d): W integrated over a plane at distance d [1/m] (a line in 2D, a
+        plane in 3D; trapezoidal in the in-plane radius).  Integrates to 1/2 over d."""
+        import numpy as np
+
+        out = []
+        for d in np.asarray(distances, float):
+            if d >= self.radius:
+                out.append(0.0)
+                continue
+            s = np.linspace(0.0, np.sqrt(self.radius ** 2 - d * d), samples)
+            w = self.w_host(np.sqrt(d * d + s * s))
+            out.append(2.0 * np.trapezoid(w, s) if self.dim == 2 else 2.0 * np.pi * np.trapezoid(w * s, s))
+        return np.array(out)

@@ -81,6 +81,11 @@ SECTIONS = (
             "of Fourtakas et al. 2019); 0 switches it off."),
         Key("artificial_viscosity", "nonneg_float", 0.0, "-",
             "Monaghan (1992) artificial viscosity alpha; 0.01-0.1 for violent free-surface flows."),
+        Key("wall_pressure_correction", "bool", False, "-",
+            "Give elements between the spring range h_n and a kernel radius from a wall the pressure force of "
+            "the neighbours the wall cuts off, 2 max(p_i, 0) (m/rho_i) W_plane(d) n (W integrated over the wall "
+            "plane; reaction on the wall). Removes the near-wall pressure excess of the plain model; not in the "
+            "source model, so off by default."),
     )),
     Section("output", "What the run writes besides `summary.json`.", (
         Key("frames", "bool", True, "-", "Write particle frames `frames/frame_NNNNNN.vtp` and `particles.pvd`."),

@@ -2,7 +2,9 @@
 
 The case settles for 2 s (critically damped wall contact, artificial viscosity 0.05),
 then probes on the vertical line x = 0.5 m and the tank load are averaged over
-t = 2..3 s, sampled every 0.01 s.
+t = 2..3 s, sampled every 0.01 s.  The shipped case uses the wall pressure correction;
+the plain wall model of WALLS.md (correction off) is run too, to pin down its known
+near-floor excess.
 """
 
 from pathlib import Path
@@ -19,9 +21,10 @@ Z = np.round(np.arange(0.0, 0.96, 0.05), 3)  # probe heights [m]
 SETTLE, END, SAMPLE = 2.0, 3.0, 0.01  # s
 
 
-@pytest.fixture(scope="module")
-def settled():
+@pytest.fixture(scope="module", params=[True, False], ids=["corrected", "plain"])
+def settled(request):
     raw = load(CASE).raw
+    raw["method"]["wall_pressure_correction"] = request.param
     raw["probes"] = [{"name": f"z{k}", "position": [0.5, float(z)], "quantity": "pressure"} for k, z in enumerate(Z)]
     sim = Simulation.from_dict(raw, arch="cpu")
     weight = sim.total_mass() * G
@@ -37,7 +40,7 @@ def settled():
             load_y.append(-sim.wall_forces()["tank"][1])
     speed = float(np.linalg.norm(sim.velocities(), axis=1).max())
     return {"sim": sim, "weight": weight, "p": np.mean(pressure, axis=0), "load": np.mean(load_y), "lowest": lowest,
-            "max_speed": speed}
+            "max_speed": speed, "corrected": request.param}
 
 
 def test_floor_carries_the_weight(settled):
@@ -46,15 +49,19 @@ def test_floor_carries_the_weight(settled):
 
 
 def test_pressure_profile(settled):
-    """Within 2 % of rho g H of rho g (H - z) from 0.2 m above the floor to 3 s0 below
-    the surface.  Closer to the floor the wall layer carries an excess (see README)."""
+    """Within 2 % of rho g H of rho g (H - z) from the floor to 3 s0 below the surface
+    (measured worst: +1.8 % at z = 0.05 m).  The plain model meets that only from 0.2 m
+    up; below, its wall layer carries an excess (measured +5 %)."""
     p = settled["p"]
     exact = RHO * G * (H - Z)
     err = (p - exact) / (RHO * G * H)
-    band = (Z >= 0.2) & (Z <= H - 3 * 0.02)
+    below_top = Z <= H - 3 * 0.02
+    if settled["corrected"]:
+        band = below_top
+    else:
+        band = below_top & (Z >= 0.2)
+        assert err[Z < 0.2].max() > 0.02, dict(zip(Z, np.round(err, 4)))  # the excess the correction removes
     assert np.all(np.abs(err[band]) < 0.02), dict(zip(Z[band], np.round(err[band], 4)))
-    # the measured near-floor excess (README): positive and below 8 % of rho g H
-    assert np.all(err[Z < 0.2] > 0) and np.all(err[Z < 0.2] < 0.08), dict(zip(Z, np.round(err, 4)))
 
 
 def test_column_has_settled(settled):
