@@ -50,7 +50,7 @@ def test_floor_carries_the_weight(settled):
 
 def test_pressure_profile(settled):
     """Within 2 % of rho g H of rho g (H - z) from the floor to 3 s0 below the surface
-    (measured worst: +1.8 % at z = 0.05 m).  The plain model meets that only from 0.2 m
+    (measured worst: +1.82 % at z = 0.15 m).  The plain model meets that only from 0.2 m
     up; below, its wall layer carries an excess (measured +5 %)."""
     p = settled["p"]
     exact = RHO * G * (H - Z)
