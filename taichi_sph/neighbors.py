@@ -19,8 +19,12 @@ CELLS_PER_RADIUS = 2  # cells of R/2: the (2k+1)^D block around a particle holds
 
 @ti.data_oriented
 class CellGrid:
-    def __init__(self, dim, lo, hi, radius, periodic, capacity):
+    def __init__(self, dim, lo, hi, radius, periodic, capacity, stable: bool = False):
+        """stable: rank the particles of a cell in index order (a serial binning pass),
+        which makes a run repeatable bit for bit; the parallel pass ranks them in
+        whatever order the threads reach the cell."""
         self.dim = dim
+        self.stable = bool(stable)
         self.lo = tuple(float(c) for c in lo)
         self.hi = tuple(float(c) for c in hi)
         self.length = tuple(b - a for a, b in zip(self.lo, self.hi))
@@ -103,6 +107,8 @@ class CellGrid:
         """Cell of each particle (the removed bucket outside the domain), rank in it."""
         for c in self.count:
             self.count[c] = 0
+        if ti.static(self.stable):
+            ti.loop_config(serialize=True)
         for i in range(n[None]):
             c = self.removed_bucket
             if self.in_domain(x[i]):

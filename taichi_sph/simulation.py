@@ -85,8 +85,9 @@ class Simulation:
         self._generation = backend.generation()
         real = backend.real_dtype()
         self.state = ParticleState(dim, self.n_initial, real)
+        # on the CPU a stable (serial) binning pass costs ~2 % and makes runs repeatable
         self.grid = CellGrid(dim, cfg.domain.min, cfg.domain.max, self.kernel.radius,
-                             cfg.domain.periodic, self.n_initial)
+                             cfg.domain.periodic, self.n_initial, stable=self.backend in ("x64", "arm64"))
         self.walls = WallSet(dim, self.voxel_grids, sides, owners, len(cfg.walls), real)
         self.fluid = FluidModel(dim=dim, state=self.state, grid=self.grid, kernel=self.kernel,
                                 walls=self.walls, real=real, rho0=cfg.fluid.density, mass=self.mass,
