@@ -50,8 +50,8 @@ def test_floor_carries_the_weight(settled):
 
 def test_pressure_profile(settled):
     """Within 2 % of rho g H of rho g (H - z) from the floor to 3 s0 below the surface
-    (measured worst: +1.82 % at z = 0.15 m).  The plain model meets that only from 0.2 m
-    up; below, its wall layer carries an excess (measured +5 %)."""
+    (measured worst: +1.57 % at z = 0.15 m).  The plain model meets that only from 0.2 m
+    up; below, its wall layer carries an excess (measured +5.3 % at z = 0.05 m)."""
     p = settled["p"]
     exact = RHO * G * (H - Z)
     err = (p - exact) / (RHO * G * H)
@@ -65,7 +65,8 @@ def test_pressure_profile(settled):
 
 
 def test_column_has_settled(settled):
-    """At rest: no element faster than 3 % of sqrt(g H) (measured 1.9 % at t = 3 s; without the
+    """At rest: no element faster than 3 % of sqrt(g H) (measured 1.5 % at t = 3 s, 2.6 % with the
+    plain wall model; without the
     hydrostatic correction of the density diffusion the column keeps moving at ~30 %)."""
     assert settled["max_speed"] < 0.03 * np.sqrt(G * H)
 
