@@ -65,9 +65,9 @@ def test_pressure_profile(settled):
 
 
 def test_column_has_settled(settled):
-    """At rest: no element faster than 3 % of sqrt(g H) (measured 1.5 % at t = 3 s, 2.6 % with the
-    plain wall model; without the
-    hydrostatic correction of the density diffusion the column keeps moving at ~30 %)."""
+    """At rest: no element faster than 3 % of sqrt(g H) (measured 1.5 % at t = 3 s, 2.6 % with
+    the plain wall model; without the hydrostatic correction of the density diffusion the
+    column keeps moving at ~26 %)."""
     assert settled["max_speed"] < 0.03 * np.sqrt(G * H)
 
 
