@@ -13,7 +13,8 @@ drift, then the forces at its end (see :mod:`taichi_sph.integrator`).
   v_ij / (rho_i rho_j (r^2 + eta^2))``
 - artificial viscosity (Monaghan 1992): ``-sum_j m Pi_ij grad_i W_ij``, ``Pi_ij = -alpha c
   mu_ij / rho_bar``, ``mu_ij = h v_ij . x_ij / (r^2 + eta^2)`` for approaching pairs
-- walls: eq. (2-49)/(2-50), see :mod:`taichi_sph.walls.contact`
+- walls: eq. (2-49)/(2-50), see :mod:`taichi_sph.walls.contact`; optionally the pressure
+  push of the neighbours a wall cuts off (``method.wall_pressure_correction``)
 
 ``eta^2 = 0.01 h^2`` (named ``ETA2_FACTOR``) keeps the 1/r^2 terms finite; a pair closer
 than ``COINCIDENT_FACTOR * h`` is skipped (two elements on one point have no direction).
@@ -25,7 +26,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from .walls.contact import normal_force
+from .walls.contact import normal_force, stiffness
 
 PLANE_TABLE_SIZE = 128  # intervals of the W_plane(d) table on [0, R]
 CORRECTION_RAMP = 0.5  # [s0] the wall pressure correction blends in over this width beyond h_n,
@@ -295,7 +296,7 @@ class FluidModel:
         """Largest wall-spring angular frequency sqrt(K/m) times (1 + f_d) [1/s]."""
         best = 0.0
         for wc in wall_configs:
-            k = wc.stiffness_factor * CONTACT_DENSITY_MARGIN * self.rho0 * float(self.c[None]) ** 2 * self.s0 ** (self.dim - 2)
+            k = stiffness(wc.stiffness_factor, CONTACT_DENSITY_MARGIN * self.rho0, float(self.c[None]), self.s0, self.dim)
             best = max(best, math.sqrt(k / self.mass) * (1.0 + wc.damping_factor))
         return best
 

@@ -105,7 +105,6 @@ class Simulation:
 
         self.time = 0.0  # simulated time [s]
         self.steps = 0
-        self.last_dt = 0.0
         self._update_static_limit()
         self._warn_about_steps()
         self.grid.rebuild(self.state)
@@ -174,7 +173,6 @@ class Simulation:
         next_dt = self.stepper.step(dt, m.time_step_factor, min(self._static_limit, 1e30))
         self.time += dt
         self.steps += 1
-        self.last_dt = dt
         self._dt = self._accept_dt(next_dt)
         return dt
 

@@ -81,14 +81,7 @@ def _surfaces_2d():
         "triangle_outside": (Polygon(TRIANGLE), "outside", unit),
         "segment": (Polyline(SEGMENT), "both", unit),
     }
-    grids = {k: voxelise(shape, lo, hi, V) for k, (shape, _, (lo, hi)) in s.items()}
-    cfg = validate(copy.deepcopy(TINY_CASE))  # tank [0, 0.4]^2, s0 = 0.02, voxel 0.01
-    tank = cfg.walls[0]
-    for k, (face, side) in enumerate(contact_surfaces(tank)):
-        name = f"tank_face{k}"
-        s[name] = (face, side, None)
-        grids[name] = _sim_grid(face, cfg, tank)
-    return s, grids
+    return _with_tank_faces(s, validate(copy.deepcopy(TINY_CASE)))  # tank [0, 0.4]^2, s0 = 0.02, voxel 0.01
 
 
 def _surfaces_3d():
@@ -97,8 +90,12 @@ def _surfaces_3d():
         "plane": (Plane([0.21, 0.24, 0.26], [1.0, -2.0, 0.7]), "outside", unit),
         "box_on_lattice": (Box([0.15, 0.2, 0.1], [0.35, 0.3, 0.4]), "outside", unit),
     }
+    return _with_tank_faces(s, validate(_case_3d()))
+
+
+def _with_tank_faces(s, cfg):
+    """Voxelise the shapes in `s`, then add the faces of the case's tank as Simulation builds them."""
     grids = {k: voxelise(shape, lo, hi, V) for k, (shape, _, (lo, hi)) in s.items()}
-    cfg = validate(_case_3d())
     tank = cfg.walls[0]
     for k, (face, side) in enumerate(contact_surfaces(tank)):
         name = f"tank_face{k}"
