@@ -86,6 +86,18 @@ class _Checker:
             if key.choices and v not in key.choices:
                 self.fail(where, "one of " + ", ".join(map(str, key.choices)), v)
             return v
+        if kind == "float":
+            if not self._is_number(v):
+                self.fail(where, f"a number [{key.unit}]", v)
+            return float(v)
+        if kind == "path":
+            if not isinstance(v, str) or not v.strip():
+                self.fail(where, "a file path (relative to the case file)", v)
+            return v
+        if kind == "motion":
+            if not isinstance(v, dict):
+                self.fail(where, "a [walls.motion] table", v)
+            return dict(v)
         if kind in ("pos_float", "nonneg_float"):
             if not self._is_number(v):
                 self.fail(where, f"a number [{key.unit}]", v)
@@ -102,10 +114,11 @@ class _Checker:
             if not isinstance(v, str) or v not in key.choices:
                 self.fail(where, "one of " + ", ".join(f"'{c}'" for c in key.choices), v)
             return v
-        if kind == "vec":
-            if (not isinstance(v, list) or len(v) != dim
+        if kind in ("vec", "vec3"):
+            n = 3 if kind == "vec3" else dim
+            if (not isinstance(v, list) or len(v) != n
                     or not all(self._is_number(c) for c in v)):
-                self.fail(where, f"a list of {dim} numbers [{key.unit}]", v)
+                self.fail(where, f"a list of {n} numbers [{key.unit}]", v)
             return tuple(float(c) for c in v)
         if kind == "vec_bool":
             if not isinstance(v, list) or len(v) != dim or not all(isinstance(c, bool) for c in v):
@@ -125,7 +138,9 @@ class _Checker:
             self.fail(where0, "a table of keys", item)
         shape = item.get("shape") if section.name == "walls" else None
         if shape in ("polygon", "polyline") and dim != 2:
-            self.fail(_where(section, index, item, "shape"), "'box' or 'plane' in 3D (polygons and polylines are 2D)",
+            self.fail(_where(section, index, item, "shape"), "a 3D shape (polygons and polylines are 2D)", shape)
+        if shape == "cylinder" and dim != 3:
+            self.fail(_where(section, index, item, "shape"), "a 2D shape (a cylinder is 3D; use 'sphere' for a circle)",
                       shape)
         out = {}
         for name in item:
@@ -183,14 +198,15 @@ def validate(raw: dict, source: str = "<dict>", base_dir: Path | None = None) ->
                 item = {}
             values[s.name] = chk.table(s, item, None, dim)
 
-    _cross_check(chk, values, dim)
+    base_dir = Path(base_dir or Path.cwd())
+    _cross_check(chk, values, dim, base_dir)
     for s in SECTIONS:
         if not s.array:
             values[s.name] = _CLASSES[s.name](**values[s.name])
-    return CaseConfig(source=source, base_dir=base_dir or Path.cwd(), raw=copy.deepcopy(raw), **values)
+    return CaseConfig(source=source, base_dir=base_dir, raw=copy.deepcopy(raw), **values)
 
 
-def _cross_check(chk: _Checker, v: dict, dim: int) -> None:
+def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
     case, dom, method = v["case"], v["domain"], v["method"]
     if case["history_interval"] is None:
         case["history_interval"] = case["output_interval"]
@@ -215,8 +231,26 @@ def _cross_check(chk: _Checker, v: dict, dim: int) -> None:
 
     blocks = v["fluid_blocks"]
     sec = SECTION_BY_NAME["fluid_blocks"]
+    wall_names = {w.name: w for w in v["walls"]}
     for i, b in enumerate(blocks):
         where = _where(sec, i, None, None)
+        if b.inside_wall is not None:
+            w = wall_names.get(b.inside_wall)
+            if w is None:
+                chk.fail(where + " inside_wall", "the name of a wall of this case (" +
+                         (", ".join(wall_names) or "there are none") + ")", b.inside_wall)
+            if w.fluid_side not in (None, "inside") or w.shape in ("plane", "polyline"):
+                chk.fail(where + " inside_wall", f"a closed wall holding fluid inside (wall '{w.name}' has "
+                         f"shape '{w.shape}', fluid_side {w.fluid_side or 'default'!r})", b.inside_wall)
+            if w.shape in ("sphere", "cylinder", "mesh", "polygon") and w.fluid_side is None:
+                chk.fail(where + " inside_wall", f"wall '{w.name}' to declare fluid_side = \"inside\"", b.inside_wall)
+            if (b.min is None) != (b.max is None):
+                chk.fail(where + " min/max", "both or neither of min and max with inside_wall", show_got=False)
+            if b.min is None:
+                continue
+        elif b.min is None or b.max is None:
+            chk.fail(where + (" min" if b.min is None else " max"),
+                     "this key to be set (or inside_wall, to fill a closed wall)", show_got=False)
         for a in range(dim):
             if not b.max[a] > b.min[a]:
                 chk.fail(where + " max", f"each component greater than min {list(b.min)}", list(b.max))
@@ -229,6 +263,8 @@ def _cross_check(chk: _Checker, v: dict, dim: int) -> None:
                      f"{list(b.min)}..{list(b.max)}")
         for j in range(i):
             c = blocks[j]
+            if c.min is None or b.inside_wall is not None or c.inside_wall is not None:
+                continue
             if all(b.min[a] < c.max[a] - 1e-12 and c.min[a] < b.max[a] - 1e-12 for a in range(dim)):
                 chk.fail(where, f"a block that does not overlap fluid block #{j + 1}", show_got=False)
 
@@ -241,6 +277,7 @@ def _cross_check(chk: _Checker, v: dict, dim: int) -> None:
             chk.fail(where + " name", "a name not used by another wall", w.name)
         names.add(w.name)
         side = w.fluid_side
+        changes = {}
         if w.shape == "box":
             for a in range(dim):
                 if not w.max[a] > w.min[a]:
@@ -253,6 +290,23 @@ def _cross_check(chk: _Checker, v: dict, dim: int) -> None:
             if side == "inside":
                 chk.fail(where + " fluid_side", "'outside' (the side the normal points to) or 'both' for a plane",
                          side)
+        elif w.shape in ("sphere", "cylinder"):
+            side = side or "outside"
+            if side == "both":
+                chk.fail(where + " fluid_side", f"'inside' or 'outside' for a {w.shape} (a closed surface)", side)
+            if w.shape == "cylinder" and math.sqrt(sum(c * c for c in w.axis)) == 0.0:
+                chk.fail(where + " axis", "a non-zero direction", list(w.axis))
+        elif w.shape == "mesh":
+            path = Path(w.file)
+            if not path.is_absolute():
+                path = (base_dir / path)
+            if not path.is_file():
+                chk.fail(where + " file", f"an existing mesh file (relative to the case file's folder {base_dir})",
+                         w.file)
+            changes["file"] = str(path.resolve())
+            changes["rotate"] = w.rotate or (0.0, 0.0, 0.0)
+            changes["translate"] = w.translate or (0.0, 0.0, 0.0)
+            # side None: decided when the mesh is read (watertight: outside, open: both)
         elif w.shape == "polygon":
             if len(w.points) < 3:
                 chk.fail(where + " points", "at least 3 vertices for a polygon", [list(p) for p in w.points])
@@ -270,8 +324,12 @@ def _cross_check(chk: _Checker, v: dict, dim: int) -> None:
                     chk.fail(where + " points", "no two consecutive vertices equal", [list(p) for p in w.points])
         if w.voxel_size is not None and w.voxel_size > s0:
             chk.fail(where + " voxel_size", f"a voxel no larger than element_size ({s0:g} m)", w.voxel_size)
-        walls = walls[:i] + (_replace(w, fluid_side=side,
-                                      voxel_size=w.voxel_size or 0.5 * s0),) + walls[i + 1:]
+        if w.motion is not None:
+            from .walls.motion import Motion
+
+            changes["motion"] = Motion.from_config(w.motion, dim, base_dir, chk.source, w.name)
+        walls = walls[:i] + (_replace(w, fluid_side=side, voxel_size=w.voxel_size or 0.5 * s0, **changes),) \
+            + walls[i + 1:]
     v["walls"] = walls
 
     sec = SECTION_BY_NAME["probes"]
@@ -315,7 +373,8 @@ def _parse_value(text: str):
 
 
 def apply_overrides(raw: dict, overrides: list[str], source: str = "<dict>") -> dict:
-    """Apply ``section.key=value`` (or ``walls.NAME.key=value`` / ``walls.INDEX.key=value``)."""
+    """Apply ``section.key=value`` (or ``walls.NAME.key=value`` / ``walls.INDEX.key=value``,
+    ``walls.NAME.motion.key=value``)."""
     raw = copy.deepcopy(raw)
     for item in overrides:
         if "=" not in item:
@@ -327,8 +386,9 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "<dict>") -> 
         if sec is None:
             raise CaseError(f"{source}: --set {path}: no such section '{parts[0]}'")
         if sec.array:
-            if len(parts) != 3:
-                raise CaseError(f"{source}: --set {path}: expected {parts[0]}.NAME_OR_INDEX.key=value")
+            if len(parts) not in (3, 4):
+                raise CaseError(f"{source}: --set {path}: expected {parts[0]}.NAME_OR_INDEX.key=value "
+                                f"(or {parts[0]}.NAME_OR_INDEX.table.key=value for a sub-table)")
             items = raw.get(parts[0], [])
             target = None
             if parts[1].isdigit() and int(parts[1]) < len(items):
@@ -337,7 +397,12 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "<dict>") -> 
                 target = next((it for it in items if isinstance(it, dict) and it.get("name") == parts[1]), None)
             if target is None:
                 raise CaseError(f"{source}: --set {path}: no {parts[0]} entry named or numbered '{parts[1]}'")
-            target[parts[2]] = value
+            if len(parts) == 4:
+                sub = target.setdefault(parts[2], {})
+                if not isinstance(sub, dict):
+                    raise CaseError(f"{source}: --set {path}: '{parts[2]}' is not a table")
+                target = sub
+            target[parts[-1]] = value
         else:
             if len(parts) != 2:
                 raise CaseError(f"{source}: --set {path}: expected {parts[0]}.key=value")

@@ -32,6 +32,7 @@ PLANE_TABLE_SIZE = 128  # intervals of the W_plane(d) table on [0, R]
 CORRECTION_RAMP = 0.5  # [s0] the wall pressure correction blends in over this width beyond h_n,
                        # so the wall force stays continuous (tuned: 0.5 and 1.0 are both stable,
                        # 0.5 gives the smaller near-wall error in the hydrostatic tank)
+CUT_TOLERANCE = 1.0 + 1e-3  # (d_i + d_j)^2 <= r^2 (1 + 1e-3): float32 slack for a pair straight across
 ETA2_FACTOR = 0.01  # eta^2 = 0.01 h^2, Monaghan (1992) / Morris et al. (1997)
 COINCIDENT_FACTOR = 1e-6  # pairs closer than this times h are skipped
 CONTACT_DENSITY_MARGIN = 1.05  # K of the time-step limit taken at 1.05 rho0
@@ -43,7 +44,9 @@ VISCOUS_STEP_FACTOR = 0.125  # dt <= 0.125 rho h^2 / mu, Morris et al. (1997)
 @ti.data_oriented
 class FluidModel:
     def __init__(self, *, dim, state, grid, kernel, walls, real, rho0, mass, element_size,
-                 eos, tait_exponent, fluid, method, wall_configs):
+                 eos, tait_exponent, fluid, method, wall_configs, snapshot_size=0):
+        """snapshot_size: room for that many element-wall contacts in contact_snapshot
+        (per-face wall loads); 0 allocates nothing."""
         self.dim = dim
         self.state = state
         self.grid = grid
@@ -70,6 +73,8 @@ class FluidModel:
         self.wall_hn = ti.field(real, nw)
         # per-wall loads of the last force evaluation: force on the wall [N] (2D: N/m)
         self.wall_force = ti.Vector.field(dim, real, nw)
+        self.wall_torque = ti.Vector.field(3, real, nw)  # about wall_ref [N m] (2D: N m/m, z only)
+        self.wall_ref = ti.Vector.field(dim, real, nw)  # torque reference point of each wall [m]
         self.wall_contacts = ti.field(ti.i32, nw)
         self.p_over_rho2 = ti.field(real, state.capacity)  # p / rho^2 [m^5/(kg s^2)], per step
         # per-step reductions
@@ -87,6 +92,23 @@ class FluidModel:
         if self.wall_pressure_correction:
             table = kernel.plane_integral(np.linspace(0.0, kernel.radius, PLANE_TABLE_SIZE + 1))
             self.plane_w.from_numpy(table.astype(self.plane_w.to_numpy().dtype))
+        # walls that cut element-element interactions (walls.cut_interactions): the
+        # nearest such surface's distance and normal per element, sampled each step
+        self.cut_surfaces = [k for k in range(walls.n_surfaces)
+                             if wall_configs[int(walls.owner[k])].cut_interactions]
+        self.cutting = len(self.cut_surfaces) > 0
+        if self.cutting:
+            self.cut_list = ti.field(ti.i32, len(self.cut_surfaces))
+            self.cut_list.from_numpy(np.array(self.cut_surfaces, np.int32))
+            self.cut_d = ti.field(real, state.capacity)
+            self.cut_n = ti.Vector.field(dim, real, state.capacity)
+        self.snapshot_size = int(snapshot_size)
+        if self.snapshot_size:
+            self.snap_count = ti.field(ti.i32, ())
+            self.snap_wall = ti.field(ti.i32, self.snapshot_size)
+            self.snap_point = ti.Vector.field(dim, real, self.snapshot_size)  # contact point x_i - d n [m]
+            self.snap_normal = ti.Vector.field(dim, real, self.snapshot_size)  # towards the fluid
+            self.snap_force = ti.Vector.field(dim, real, self.snapshot_size)  # on the wall [N]
         self.set_parameters(fluid, method, wall_configs)
 
     # --- parameters ---------------------------------------------------------------
@@ -126,7 +148,7 @@ class FluidModel:
         st = self.state
         xij = xij_end - self.half_dt[None] * (st.v[i] - st.v[j])
         r2 = xij.norm_sqr()
-        if r2 > self.r_min2 and r2 < self.grid.radius2:
+        if r2 > self.r_min2 and r2 < self.grid.radius2 and not self.crosses_wall(i, j, xij_end.norm_sqr()):
             f = self.kernel.grad_factor(ti.sqrt(r2))  # grad_i W_ij = f x_ij
             rho_i = self.rho_half[i]
             rho_j = self.rho_half[j]
@@ -137,8 +159,34 @@ class FluidModel:
             acc[0] += drho
 
     @ti.func
+    def sample_cutting_wall(self, i):
+        """Distance [m] and normal of the nearest cutting wall surface at element i
+        (distance +inf when none is within its band)."""
+        best = 1e30
+        nb = ti.Vector.zero(float, self.dim)
+        for k in range(ti.static(len(self.cut_surfaces))):
+            d, n, hit = self.walls.sample(self.cut_list[k], self.state.x[i])
+            if hit and ti.abs(d) < best:
+                best = ti.abs(d)
+                nb = n
+        self.cut_d[i] = best
+        self.cut_n[i] = nb
+
+    @ti.func
+    def crosses_wall(self, i, j, r2):
+        """Whether the segment i-j may cross a cutting wall: i and j see it from opposite
+        sides (normals opposed) and are no farther apart than their distances to it add up
+        to (a crossing needs d_i + d_j <= r)."""
+        cross = False
+        if ti.static(self.cutting):
+            dsum = self.cut_d[i] + self.cut_d[j]
+            if self.cut_n[i].dot(self.cut_n[j]) < 0.0 and dsum * dsum <= r2 * CUT_TOLERANCE:
+                cross = True
+        return cross
+
+    @ti.func
     def _force_pair(self, i, j, xij, r2, acc: ti.template()):
-        if r2 > self.r_min2:
+        if r2 > self.r_min2 and not self.crosses_wall(i, j, r2):
             st = self.state
             f = self.kernel.grad_factor(ti.sqrt(r2))  # grad_i W_ij = f x_ij
             vij = st.v[i] - st.v[j]
@@ -166,31 +214,70 @@ class FluidModel:
         return val
 
     @ti.func
-    def wall_force_on(self, i):
-        """Sum of wall forces on element i [N] (contact, and the pressure correction
-        when it is on); adds the reactions to the walls."""
+    def torque(self, r, f):
+        """r x f as a 3-vector (2D: only z)."""
+        t = ti.Vector.zero(float, 3)
+        if ti.static(self.dim == 2):
+            t[2] = r[0] * f[1] - r[1] * f[0]
+        else:
+            t = r.cross(f)
+        return t
+
+    @ti.func
+    def surface_force(self, i, surface):
+        """Force of one wall surface on element i [N] (contact, and the pressure
+        correction when on), with the contact's distance d, normal n and whether it acts."""
         st = self.state
+        w = self.walls.owner[surface]
+        d, n, hit = self.walls.sample(surface, st.x[i])
         f = ti.Vector.zero(float, self.dim)
-        rho_i = st.rho[i]
+        touching = 0
+        if hit and d < self.wall_hn[w]:
+            k = self.wall_fk[w] * st.rho[i] * self.c[None] ** 2 * self.s0 ** (self.dim - 2)
+            v_rel = st.v[i] - self.walls.velocity_at(w, st.x[i] - d * n)
+            f = normal_force(d, n, v_rel, self.mass, k, self.wall_fd[w], self.wall_hn[w])
+            touching = 1
+        if ti.static(self.wall_pressure_correction):
+            # beyond the spring's reach, push as the cut-off neighbours would (mirror
+            # pressure p_j = p_i); inside it the spring already carries the element
+            if hit and d > self.wall_hn[w] and d < self.kernel.radius:
+                ramp = ti.min((d - self.wall_hn[w]) / (CORRECTION_RAMP * self.s0), 1.0)
+                f += (ramp * 2.0 * ti.max(st.p[i], 0.0) * self.mass / st.rho[i] * self.plane_kernel_integral(d)) * n
+        return f, d, n, touching
+
+    @ti.func
+    def wall_force_on(self, i):
+        """Sum of wall forces on element i [N]; adds the reactions (force, torque about
+        the wall's reference point, contact count) to the walls."""
+        f = ti.Vector.zero(float, self.dim)
         for surface in range(self.walls.n_surfaces):
             w = self.walls.owner[surface]
-            d, n, hit = self.walls.sample(surface, st.x[i])
-            if hit and d < self.wall_hn[w]:
-                k = self.wall_fk[w] * rho_i * self.c[None] ** 2 * self.s0 ** (self.dim - 2)
-                v_rel = st.v[i] - self.walls.velocity[w]
-                fw = normal_force(d, n, v_rel, self.mass, k, self.wall_fd[w], self.wall_hn[w])
-                f += fw
-                self.wall_force[w] -= fw
-                self.wall_contacts[w] += 1
-            if ti.static(self.wall_pressure_correction):
-                # beyond the spring's reach, push as the cut-off neighbours would (mirror
-                # pressure p_j = p_i); inside it the spring already carries the element
-                if hit and d > self.wall_hn[w] and d < self.kernel.radius:
-                    ramp = ti.min((d - self.wall_hn[w]) / (CORRECTION_RAMP * self.s0), 1.0)
-                    fp = (ramp * 2.0 * ti.max(st.p[i], 0.0) * self.mass / rho_i * self.plane_kernel_integral(d)) * n
-                    f += fp
-                    self.wall_force[w] -= fp
+            fs, d, n, touching = self.surface_force(i, surface)
+            if touching or fs.norm_sqr() > 0.0:  # atomics only for elements that touch
+                f += fs
+                self.wall_force[w] -= fs
+                self.wall_torque[w] += self.torque(self.state.x[i] - d * n - self.wall_ref[w], -fs)
+                self.wall_contacts[w] += touching
         return f
+
+    @ti.kernel
+    def contact_snapshot(self) -> ti.i32:
+        """Every element-wall contact of the current state into the snap_* fields
+        (wall, contact point, normal, force on the wall); returns how many there were
+        (more than snapshot_size: the rest are not stored)."""
+        self.snap_count[None] = 0
+        st = self.state
+        for i in range(st.n_active[None]):
+            for surface in range(self.walls.n_surfaces):
+                fs, d, n, touching = self.surface_force(i, surface)
+                if touching or fs.norm_sqr() > 0.0:
+                    k = ti.atomic_add(self.snap_count[None], 1)
+                    if k < self.snapshot_size:
+                        self.snap_wall[k] = self.walls.owner[surface]
+                        self.snap_point[k] = st.x[i] - d * n
+                        self.snap_normal[k] = n
+                        self.snap_force[k] = -fs
+        return self.snap_count[None]
 
     @ti.kernel
     def compute_density_rate(self):
@@ -206,6 +293,8 @@ class FluidModel:
         self.half_dt[None] = 0.5 * dt
         for i in range(st.n_active[None]):
             self.rho_half[i] = st.rho[i] + 0.5 * dt * st.drho[i]
+            if ti.static(self.cutting):
+                self.sample_cutting_wall(i)
 
     @ti.func
     def density_rate_loop(self):
@@ -229,6 +318,7 @@ class FluidModel:
             self.p_over_rho2[i] = st.p[i] / (st.rho[i] * st.rho[i])
         for w in range(self.n_walls):
             self.wall_force[w] = ti.Vector.zero(float, self.dim)
+            self.wall_torque[w] = ti.Vector.zero(float, 3)
             self.wall_contacts[w] = 0
         for i in range(st.n_active[None]):
             a = ti.Vector.zero(float, self.dim)

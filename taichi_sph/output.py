@@ -4,7 +4,9 @@
     DIR/frames/frame_NNNNNN.vtp     particles every output interval (VTK XML PolyData)
     DIR/particles.pvd               VTK collection of the frames with their times
     DIR/probes.csv                  time, probe columns          every history interval
-    DIR/walls.csv                   time, per wall force [N] and contact count
+    DIR/walls.csv                   time, per wall force [N], torque [N m] and contact count
+    DIR/walls/<wall>_NNNNNN.vtp     with [output] wall_loads: per-face loads every frame
+    DIR/walls.pvd                   VTK collection of those
     DIR/summary.json                how the run went, written at its end (also on failure)
 
 Units are SI throughout; in 2D forces are per metre of depth [N/m] and masses [kg/m].
@@ -85,13 +87,52 @@ def write_vtp(path, points: np.ndarray, point_data: dict) -> None:
     atomic_write(Path(path), xml.encode("ascii"))
 
 
-def write_pvd(path, entries: list[tuple[float, str]]) -> None:
-    """Write a VTK collection of (time [s], file relative to the pvd) entries, atomically."""
-    rows = "".join(f'    <DataSet timestep="{t!r}" group="" part="0" file="{f}"/>\n' for t, f in entries)
+def write_surface_vtp(path, points: np.ndarray, cells: np.ndarray, cell_data: dict) -> None:
+    """Write a surface as VTK XML PolyData: triangles (cells (F, 3)) or line segments
+    (cells (F, 2), a 2D outline), with per-cell arrays {name: (F,) or (F, 2|3)}."""
+    points = _pad3(np.asarray(points, float))
+    cells = np.asarray(cells)
+    n, m, k = len(points), len(cells), cells.shape[1]
+    index = np.int32 if n * 3 < 2 ** 31 else np.int64
+    conn = _data_array("connectivity", cells.astype(index).ravel())
+    offs = _data_array("offsets", (k * np.arange(1, m + 1)).astype(index))
+    block = f"<Polys>{conn}{offs}</Polys>" if k == 3 else f"<Lines>{conn}{offs}</Lines>"
+    n_polys, n_lines = (m, 0) if k == 3 else (0, m)
+    arrays = "".join(_data_array(name, _pad3(np.asarray(a))) for name, a in cell_data.items())
+    xml = (
+        '<?xml version="1.0"?>\n'
+        '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt32">\n'
+        '<PolyData>\n'
+        f'<Piece NumberOfPoints="{n}" NumberOfVerts="0" NumberOfLines="{n_lines}" NumberOfStrips="0" '
+        f'NumberOfPolys="{n_polys}">\n'
+        f'<Points>{_data_array("Points", points)}</Points>\n{block}\n'
+        f'<CellData>{arrays}</CellData>\n'
+        '</Piece>\n</PolyData>\n</VTKFile>\n'
+    )
+    atomic_write(Path(path), xml.encode("ascii"))
+
+
+def write_pvd(path, entries: list) -> None:
+    """Write a VTK collection of (time [s], file relative to the pvd[, part]) entries, atomically."""
+    rows = "".join(f'    <DataSet timestep="{e[0]!r}" group="" part="{e[2] if len(e) > 2 else 0}" file="{e[1]}"/>\n'
+                   for e in entries)
     xml = ('<?xml version="1.0"?>\n'
            '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
            f'  <Collection>\n{rows}  </Collection>\n</VTKFile>\n')
     atomic_write(Path(path), xml.encode("ascii"))
+
+
+def _absolute_paths(config) -> dict:
+    """The raw case with file paths made absolute, so the copy in the run folder still runs."""
+    import copy
+
+    raw = copy.deepcopy(config.raw)
+    for item in raw.get("walls", []):
+        for table in (item, item.get("motion")):
+            if isinstance(table, dict) and isinstance(table.get("file"), str):
+                f = Path(table["file"])
+                table["file"] = str(f if f.is_absolute() else (Path(config.base_dir) / f).resolve())
+    return raw
 
 
 class RunRecorder:
@@ -105,18 +146,24 @@ class RunRecorder:
     def __init__(self, out_dir, sim):
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        for old in [*self.out_dir.glob("frames/frame_*.vtp"), *self.out_dir.glob("particles.pvd")]:
+        for old in [*self.out_dir.glob("frames/frame_*.vtp"), *self.out_dir.glob("particles.pvd"),
+                    *self.out_dir.glob("walls/*.vtp"), *self.out_dir.glob("walls.pvd")]:
             old.unlink()
         self.frames_on = bool(sim.config.output.frames)
         if self.frames_on:
             (self.out_dir / "frames").mkdir(exist_ok=True)
         self.frames: list[tuple[float, str]] = []  # (time [s], path relative to out_dir)
-        (self.out_dir / "case.toml").write_text(to_toml(sim.config.raw))
+        self.loads_on = bool(sim.config.output.wall_loads) and len(sim.config.walls) > 0
+        if self.loads_on:
+            (self.out_dir / "walls").mkdir(exist_ok=True)
+        self.load_frames: list[tuple[float, str, int]] = []
+        (self.out_dir / "case.toml").write_text(to_toml(_absolute_paths(sim.config)))
 
         self.probe_columns = sim.probes.columns()
         self.walls = [w.name for w in sim.config.walls]
         axes = "xyz"[: sim.dim]
-        wall_columns = [c for w in self.walls for c in [f"{w}.f{a}" for a in axes] + [f"{w}.contacts"]]
+        wall_columns = [c for w in self.walls
+                        for c in [f"{w}.f{a}" for a in axes] + [f"{w}.t{a}" for a in "xyz"] + [f"{w}.contacts"]]
         self._probes = open(self.out_dir / "probes.csv", "w", newline="")
         self._walls = open(self.out_dir / "walls.csv", "w", newline="")
         for f, cols in ((self._probes, self.probe_columns), (self._walls, wall_columns)):
@@ -129,6 +176,8 @@ class RunRecorder:
         extra: more point arrays {name: (N,) or (N, D) array}, e.g. temperature.
         Does nothing when the case has ``[output] frames = false``.
         """
+        if self.loads_on:
+            self.write_wall_loads(sim)
         if not self.frames_on:
             return
         rel = f"frames/{FRAME_PATTERN.format(len(self.frames))}"
@@ -138,16 +187,26 @@ class RunRecorder:
         self.frames.append((float(sim.time), rel))
         write_pvd(self.out_dir / "particles.pvd", self.frames)
 
+    def write_wall_loads(self, sim) -> None:
+        """Each wall's surface with the loads of the last step per face, and ``walls.pvd``."""
+        index = len({t for t, _, _ in self.load_frames})
+        for part, (name, surf) in enumerate(sim.wall_load_maps().items()):
+            rel = f"walls/{name}_{index:06d}.vtp"
+            write_surface_vtp(self.out_dir / rel, surf["points"], surf["cells"],
+                              {k: v for k, v in surf.items() if k not in ("points", "cells")})
+            self.load_frames.append((float(sim.time), rel, part))
+        write_pvd(self.out_dir / "walls.pvd", self.load_frames)
+
     def write_history(self, sim) -> None:
         """Append one row to ``probes.csv`` and ``walls.csv`` at the current time."""
         t = fmt(sim.time)
         values = sim.probe_values()
         self._probes.write(",".join([t] + [fmt(values[c]) for c in self.probe_columns]) + "\n")
         self._probes.flush()
-        forces, contacts = sim.wall_forces(), sim.wall_contacts()
+        forces, torques, contacts = sim.wall_forces(), sim.wall_torques(), sim.wall_contacts()
         row = [t]
         for w in self.walls:
-            row += [fmt(f) for f in forces[w]] + [str(contacts[w])]
+            row += [fmt(f) for f in forces[w]] + [fmt(x) for x in torques[w]] + [str(contacts[w])]
         self._walls.write(",".join(row) + "\n")
         self._walls.flush()
 

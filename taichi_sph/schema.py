@@ -40,7 +40,7 @@ class Section:
 KERNELS = ("wendland", "cubic", "quintic")
 EOS = ("tait", "linear")
 BOUNDARY_TYPES = ("free_slip",)  # no-slip laws arrive with the wall-law issue
-WALL_SHAPES = ("box", "plane", "polygon", "polyline")
+WALL_SHAPES = ("box", "plane", "sphere", "cylinder", "mesh", "polygon", "polyline")
 FLUID_SIDES = ("inside", "outside", "both")
 PROBE_QUANTITIES = ("pressure", "velocity", "density")
 
@@ -89,31 +89,56 @@ SECTIONS = (
     )),
     Section("output", "What the run writes besides `summary.json`.", (
         Key("frames", "bool", True, "-", "Write particle frames `frames/frame_NNNNNN.vtp` and `particles.pvd`."),
+        Key("wall_loads", "bool", False, "-",
+            "With every frame, write each wall's surface (its mesh, or a tessellation of the primitive) as "
+            "`walls/<wall>_NNNNNN.vtp` with the loads of that step per face: `pressure` [Pa], `shear` [Pa], "
+            "`force` [N] (2D: per m depth), `contacts`; and `walls.pvd`."),
     ), required=False),
     Section("fluid_blocks", "Regions filled with fluid at the start, on a lattice of spacing s0 "
                             "(first layer s0/2 inside the block; lattice points closer than s0/2 to a wall are dropped).", (
-        Key("min", "vec", unit="m", doc="Lower corner of the block."),
-        Key("max", "vec", unit="m", doc="Upper corner of the block."),
+        Key("min", "vec", None, "m", "Lower corner of the block; required unless `inside_wall` is set."),
+        Key("max", "vec", None, "m", "Upper corner of the block; required unless `inside_wall` is set."),
+        Key("inside_wall", "name", None, "-",
+            "Fill the inside of this closed wall (a container: `fluid_side = \"inside\"`) instead of a box; with "
+            "`min`/`max` also set, only the part of the inside within the box."),
         Key("initial_velocity", "vec", None, "m/s", "Initial velocity; default zero."),
         Key("hydrostatic", "bool", True, "-",
             "Start with the hydrostatic density of a column whose free surface is the block's top "
             "(along gravity), so that a resting fluid starts near equilibrium."),
     ), array=True),
     Section("walls", "Walls, each a surface voxelised into a distance grid and touched with the "
-                     "spring-dashpot contact of WALLS.md (2-49)/(2-50).", (
+                     "spring-dashpot contact of WALLS.md (2-49)/(2-50). Closed shapes get a signed field; open "
+                     "ones (plane with `both`, polyline, open meshes) an unsigned one, with fluid on both sides.", (
         Key("name", "name", doc="Wall name; used for columns in `walls.csv`."),
-        Key("shape", "choice", unit="-", doc="Geometry kind.", choices=WALL_SHAPES),
+        Key("shape", "choice", unit="-", doc="Geometry kind (`polygon`, `polyline`: 2D only; `cylinder`: 3D only; "
+                                             "`sphere` is a circle in 2D).", choices=WALL_SHAPES),
         Key("min", "vec", unit="m", doc="Lower corner.", shapes=("box",)),
         Key("max", "vec", unit="m", doc="Upper corner.", shapes=("box",)),
         Key("point", "vec", unit="m", doc="A point on the plane.", shapes=("plane",)),
         Key("normal", "vec", unit="-", doc="Plane normal, pointing to the fluid (any length > 0).", shapes=("plane",)),
+        Key("center", "vec", unit="m", doc="Centre (cylinder: the midpoint of its axis).", shapes=("sphere", "cylinder")),
+        Key("radius", "pos_float", unit="m", doc="Radius.", shapes=("sphere", "cylinder")),
+        Key("axis", "vec3", unit="-", doc="Axis direction (any length > 0).", shapes=("cylinder",)),
+        Key("length", "pos_float", unit="m", doc="Length along the axis, flat caps included.", shapes=("cylinder",)),
         Key("points", "points", unit="m",
             doc="2D only: vertices [[x, y], ...]; a polygon is closed automatically, a polyline is open.",
             shapes=("polygon", "polyline")),
+        Key("file", "path", unit="-",
+            doc="Triangle mesh (STL, OBJ or PLY), relative to the case file. In 2D the mesh is cut by the plane "
+                "z = 0 (after the transform) and its section is the wall.", shapes=("mesh",)),
+        Key("scale", "pos_float", 1.0, "-", "Factor applied to the mesh coordinates (e.g. 0.001 for a file in mm), "
+                                             "about the origin, first.", shapes=("mesh",)),
+        Key("rotate", "vec3", None, "deg",
+            "Rotation applied after `scale`, about the origin: intrinsic x-y-z Euler angles [a, b, c], "
+            "R = Rx(a) Ry(b) Rz(c); default none.", shapes=("mesh",)),
+        Key("translate", "vec3", None, "m", "Translation applied last; default none.", shapes=("mesh",)),
         Key("fluid_side", "choice", None, "-",
             "Side(s) the fluid is on. box: default `inside` (a tank); plane: `outside` = the normal side "
-            "(default) or `both`; polygon: required, `inside` or `outside`; polyline: `both` only. "
-            "On a closed side an element that got through is pushed back.", FLUID_SIDES),
+            "(default) or `both`; sphere, cylinder: default `outside` (an obstacle), or `inside`; polygon: "
+            "required, `inside` or `outside`; polyline: `both` only; mesh: default `outside` for a watertight "
+            "mesh and `both` for an open one; `inside`/`outside` on a mesh that is not watertight is repaired "
+            "(with a warning) or refused. On a closed side an element that got through is pushed back.",
+            FLUID_SIDES),
         Key("boundary_type", "choice", "free_slip", "-", "Tangential law; `free_slip` only for now.", BOUNDARY_TYPES),
         Key("stiffness_factor", "pos_float", 0.5, "-", "f_k in K = f_k rho c^2 s0^(D-2), eq. (2-50)."),
         Key("damping_factor", "nonneg_float", 0.0, "-",
@@ -122,6 +147,12 @@ SECTIONS = (
         Key("tangential_distance_factor", "pos_float", 1.0, "-",
             "f_t: the tangential force acts while d < f_t s0 (no effect with free slip)."),
         Key("voxel_size", "pos_float", None, "m", "Voxel size of the wall's distance grid; default s0/2."),
+        Key("cut_interactions", "bool", False, "-",
+            "Drop element-element interactions across this wall (pairs on opposite sides of it, closer to each "
+            "other than the sum of their distances to it allows), so that a thin wall separates the fluid on its "
+            "two sides. Off by default: as in the source model, elements interact through a wall."),
+        Key("motion", "motion", None, "-", "Prescribed rigid motion, a `[walls.motion]` table (below); "
+                                            "default: the wall stands still."),
     ), array=True, required=False),
     Section("probes", "Points where the fluid is sampled (Shepard-normalised SPH interpolation) "
                       "every `history_interval` into `probes.csv`.", (
@@ -132,11 +163,38 @@ SECTIONS = (
     ), array=True, required=False),
 )
 
+MOTION_TYPES = ("translation", "rotation", "oscillation", "table")
+
+# documentation of the [walls.motion] sub-table; taichi_sph.walls.motion validates it
+MOTION = Section("walls.motion", "Prescribed rigid motion of a wall (optional). The distance field stays in the "
+                                 "wall's own frame; the wall's velocity at the contact point enters v_rel of (2-49). "
+                                 "Loads and torques stay in `walls.csv`; the torque is about `center` (carried "
+                                 "with the wall's translation), or the origin without one.", (
+    Key("type", "choice", unit="-", doc="`translation`, `rotation`, `oscillation` (sinusoidal translation) or "
+                                        "`table` (piecewise linear poses from a file).", choices=MOTION_TYPES),
+    Key("velocity", "vec", unit="m/s", doc="translation: constant velocity."),
+    Key("center", "vec", None, "m", "rotation: required, the point the axis passes through; other types: the "
+                                    "torque reference and (table) the point the angles turn about; default origin."),
+    Key("axis", "vec3", None, "-", "rotation: axis direction, right-handed (3D; in 2D [0, 0, 1], the default)."),
+    Key("angular_velocity", "float", unit="rad/s", doc="rotation: angular velocity about `axis` (2D: "
+                                                       "counter-clockwise positive)."),
+    Key("amplitude", "pos_float", unit="m", doc="oscillation: displacement amplitude A."),
+    Key("frequency", "pos_float", unit="Hz", doc="oscillation: frequency f; x(t) = A sin(2 pi f t + phase) direction."),
+    Key("direction", "vec", unit="-", doc="oscillation: direction of the displacement (any length > 0)."),
+    Key("phase", "float", 0.0, "deg", "oscillation: phase."),
+    Key("file", "path", unit="-", doc="table: CSV relative to the case file; `#` comments, a header row, then "
+                                      "2D `time, x, y, angle` or 3D `time, x, y, z, rx, ry, rz` [s, m, deg] "
+                                      "(displacement, and rotation about `center`, 3D as intrinsic x-y-z Euler "
+                                      "angles); linear between rows, held before the first and after the last."),
+    Key("start_time", "nonneg_float", 0.0, "s", "The wall rests in its initial pose until this time."),
+), required=False)
+
 SECTION_BY_NAME = {s.name: s for s in SECTIONS}
 
 KIND_TEXT = {
     "name": "string (letters, digits, `_`, `-`)",
     "int": "integer",
+    "float": "number",
     "pos_float": "number > 0",
     "nonneg_float": "number >= 0",
     "bool": "true/false",
@@ -144,13 +202,16 @@ KIND_TEXT = {
     "vec": "list of D numbers",
     "vec_bool": "list of D booleans",
     "points": "list of [x, y] pairs",
+    "path": "string (file path)",
+    "vec3": "list of 3 numbers",
+    "motion": "table",
 }
 
 
 def markdown() -> str:
     """The schema as Markdown tables (for the README and `taichi-sph schema`)."""
     out = []
-    for s in SECTIONS:
+    for s in SECTIONS + (MOTION,):
         head = f"[[{s.name}]]" if s.array else f"[{s.name}]"
         opt = "" if s.required else " (optional)"
         out.append(f"#### `{head}`{opt}\n\n{s.doc}\n")
@@ -158,7 +219,7 @@ def markdown() -> str:
         out.append("|---|---|---|---|---|")
         for k in s.keys:
             if k.default is REQUIRED:
-                default = "required"
+                default = "required" if s is not MOTION or k.name == "type" else "required by its type"
             elif k.default is None:
                 default = "see meaning"
             else:

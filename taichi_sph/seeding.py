@@ -30,16 +30,6 @@ def lattice(lo, hi, s0):
     return np.stack([m.ravel() for m in mesh], axis=1)
 
 
-def fluid_distance(shape, side, pts):
-    """Distance of points from a wall on its fluid side (< 0 on a solid side) [m]."""
-    _, phi = shape.closest(pts)
-    if side == "outside":
-        return phi
-    if side == "inside":
-        return -phi
-    return np.abs(phi)
-
-
 def density_from_pressure(p, rho0, c, eos, gamma):
     if eos == "tait":
         b = rho0 * c * c / gamma
@@ -47,8 +37,9 @@ def density_from_pressure(p, rho0, c, eos, gamma):
     return rho0 + p / (c * c)
 
 
-def seed(config, shapes, warnings: list | None = None):
-    """(positions, velocities, densities) as float64 arrays.
+def seed(config, walls, warnings: list | None = None):
+    """(positions, velocities, densities) as float64 arrays; `walls` are the built
+    walls (:class:`taichi_sph.walls.build.Wall`), which answer ``fluid_distance``.
 
     Raises CaseError for a block that keeps no element; appends to `warnings` for a
     block that is not a whole number of spacings long (its far faces get a wider gap)."""
@@ -59,18 +50,25 @@ def seed(config, shapes, warnings: list | None = None):
     g = np.asarray(fl.gravity, float)
     gnorm = np.linalg.norm(g)
     xs, vs, rs = [], [], []
+    from .simulation import _block_box
+
     for k, block in enumerate(config.fluid_blocks):
         where = f"{config.source}: [[fluid_blocks]] #{k + 1}"
-        counts = lattice_counts(block.min, block.max, s0)
-        gaps = [(b - a) - n * s0 for a, b, n in zip(block.min, block.max, counts)]
-        if warnings is not None and any(g > WHOLE_TOLERANCE * s0 * n for g, n in zip(gaps, counts)):
+        lo, hi = _block_box(config, block, walls)
+        if block.inside_wall is not None and np.any(hi - lo < s0 * (1 - WHOLE_TOLERANCE)):
+            raise CaseError(f"{where} inside_wall: expected a wall whose inside within the domain is at least "
+                            f"one element_size ({s0:g} m) wide on every axis")
+        counts = lattice_counts(lo, hi, s0)
+        gaps = [(b - a) - n * s0 for a, b, n in zip(lo, hi, counts)]
+        if warnings is not None and block.inside_wall is None and any(
+                g > WHOLE_TOLERANCE * s0 * n for g, n in zip(gaps, counts)):
             warnings.append(f"{where}: the block is not a whole number of element_size ({s0:g} m) long "
                             f"(left over per axis: {', '.join(f'{g:.3g}' for g in gaps)} m); the gap at its "
                             f"max faces is wider than s0/2")
-        pts = lattice(block.min, block.max, s0)
+        pts = lattice(lo, hi, s0)
         keep = np.ones(len(pts), bool)
-        for shape, wall in zip(shapes, config.walls):
-            d = fluid_distance(shape, wall.fluid_side, pts)
+        for wall in walls:
+            d = wall.fluid_distance(pts)
             keep &= d >= (WALL_CLEARANCE - CLEARANCE_TOLERANCE) * s0
         pts = pts[keep]
         if len(pts) == 0:
@@ -79,8 +77,11 @@ def seed(config, shapes, warnings: list | None = None):
         rho = np.full(len(pts), fl.density)
         if block.hydrostatic and gnorm > 0 and len(pts):
             up = -g / gnorm
-            corners = np.array(np.meshgrid(*zip(block.min, block.max), indexing="ij")).reshape(dim, -1).T
-            top = np.max(corners @ up)
+            if block.inside_wall is None:
+                corners = np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(dim, -1).T
+                top = np.max(corners @ up)
+            else:  # a filled container: half a spacing above its top layer
+                top = np.max(pts @ up) + 0.5 * s0
             p = fl.density * gnorm * (top - pts @ up)
             rho = density_from_pressure(p, fl.density, fl.sound_speed, fl.equation_of_state, fl.tait_exponent)
         v0 = np.zeros(dim) if block.initial_velocity is None else np.asarray(block.initial_velocity, float)

@@ -26,14 +26,13 @@ from .neighbors import CellGrid
 from .probes import ProbeSet
 from .seeding import lattice_counts, seed
 from .state import ParticleState
+from .walls.build import WallInputError, grid_nodes, outline, prepare_walls, voxelise_walls
 from .walls.field import WallSet
-from .walls.geometry import contact_surfaces, make_shape
-from .walls.sdf import grid_extent, voxelise
-
-VOXEL_MARGIN_CELLS = 2  # extra voxels around a wall's grid beyond the contact/kernel range
 MEMORY_FRACTION = 0.8  # a case may plan for at most this share of the machine's memory
 HOST_BYTES_PER_ELEMENT = 400  # seeding arrays (float64) plus the Taichi fields, per element
 HOST_BYTES_PER_NODE = 8 * 4 * 6  # float64 closest-point temporaries while voxelising, per node
+
+SNAPSHOT_CONTACTS_PER_ELEMENT = 3  # room for wall-load contacts: an element in a corner touches <= 3 walls
 
 # keys that `set()` may change on a built simulation (no recompilation, no reallocation)
 RUNTIME_KEYS = {
@@ -51,7 +50,9 @@ class SimulationError(RuntimeError):
 
 
 class Simulation:
-    def __init__(self, config, arch: str = "auto", precision: str = "f32"):
+    def __init__(self, config, arch: str = "auto", precision: str = "f32", wall_cache=None):
+        """wall_cache: folder for cached mesh distance fields (default
+        $TAICHI_SPH_CACHE_DIR or ~/.cache/taichi-sph/walls; False: no cache)."""
         self.config = config
         cfg = config
         dim = cfg.case.dimension
@@ -63,37 +64,38 @@ class Simulation:
 
         # host side first: sizes and geometry are checked before Taichi allocates anything
         self.kernel = SmoothingKernel(cfg.method.kernel, dim, cfg.method.kernel_distance_factor * s0)
-        _check_element_count(cfg)
         reach = max([self.kernel.radius] + [max(w.normal_distance_factor, w.tangential_distance_factor) * s0
                                              for w in cfg.walls])
         self._reach = reach  # [m] contact range the wall grids were built for
-        surfaces = []  # (shape, side, owner, lo, hi, voxel)
-        for k, w in enumerate(cfg.walls):
-            margin = reach + VOXEL_MARGIN_CELLS * w.voxel_size
-            for shape, side in contact_surfaces(w):
-                lo, hi = grid_extent(shape, cfg.domain.min, cfg.domain.max, margin)
-                surfaces.append((shape, side, k, lo, hi, w.voxel_size))
-            _check_wall(cfg, k, [sf for sf in surfaces if sf[2] == k], margin)
-        self.shapes = [make_shape(w) for w in cfg.walls]
-        x0, v0, rho0 = seed(cfg, self.shapes, self.warnings)
-        self.n_initial = len(x0)
-        self.voxel_grids = [voxelise(shape, lo, hi, voxel) for shape, _, _, lo, hi, voxel in surfaces]
-        sides = [sf[1] for sf in surfaces]
-        owners = [sf[2] for sf in surfaces]
-
+        try:
+            self.wall_geometry = prepare_walls(cfg, reach, self.warnings)
+        except WallInputError as exc:
+            raise CaseError(str(exc)) from None
+        _check_element_count(cfg, self.wall_geometry)
+        _check_wall_memory(cfg, self.wall_geometry)
         self.backend = backend.init(arch, precision)
         self._generation = backend.generation()
         real = backend.real_dtype()
+        voxelise_walls(self.wall_geometry, reach, cache_dir=wall_cache)
+        surfaces = [(sf, k) for k, wg in enumerate(self.wall_geometry) for sf in wg.surfaces]
+        self.voxel_grids = [sf.grid for sf, _ in surfaces]
+        x0, v0, rho0 = seed(cfg, self.wall_geometry, self.warnings)
+        self.n_initial = len(x0)
         self.state = ParticleState(dim, self.n_initial, real)
         # on the CPU a stable (serial) binning pass costs ~2 % and makes runs repeatable
         self.grid = CellGrid(dim, cfg.domain.min, cfg.domain.max, self.kernel.radius,
                              cfg.domain.periodic, self.n_initial, stable=self.backend in ("x64", "arm64"))
-        self.walls = WallSet(dim, self.voxel_grids, sides, owners, len(cfg.walls), real)
+        self.motions = [w.motion for w in cfg.walls]
+        self._outlines = {}  # wall index -> (points, cells) for load maps, built on first use
+        self.walls = WallSet(dim, self.voxel_grids, [sf.side for sf, _ in surfaces], [k for _, k in surfaces],
+                             len(cfg.walls), real, moving=any(m is not None for m in self.motions))
         self.fluid = FluidModel(dim=dim, state=self.state, grid=self.grid, kernel=self.kernel,
                                 walls=self.walls, real=real, rho0=cfg.fluid.density, mass=self.mass,
                                 element_size=s0, eos=cfg.fluid.equation_of_state,
                                 tait_exponent=cfg.fluid.tait_exponent, fluid=cfg.fluid,
-                                method=cfg.method, wall_configs=cfg.walls)
+                                method=cfg.method, wall_configs=cfg.walls,
+                                snapshot_size=(SNAPSHOT_CONTACTS_PER_ELEMENT * self.n_initial
+                                               if cfg.output.wall_loads and cfg.walls else 0))
         self.stepper = Stepper(self.fluid, self.grid, self.state)
         self.probes = ProbeSet(dim, cfg.probes, self.state, self.grid, self.kernel, self.mass, real)
 
@@ -105,6 +107,7 @@ class Simulation:
 
         self.time = 0.0  # simulated time [s]
         self.steps = 0
+        self._apply_poses(0.0, force=True)
         self._update_static_limit()
         self._warn_about_steps()
         self.grid.rebuild(self.state)
@@ -112,8 +115,38 @@ class Simulation:
         self.fluid.compute_acceleration()
         self._dt = self._next_dt()
 
+    def wall_poses(self, t: float):
+        """Per wall at time t [s]: (rot (W,D,D), trans (W,D), lin (W,D), spin (W,D,D), ref (W,D)),
+        x_world = rot x_0 + trans, velocity lin + spin x, torque reference point ref."""
+        dim, nw = self.dim, max(1, len(self.motions))
+        rot = np.tile(np.eye(dim), (nw, 1, 1))
+        trans = np.zeros((nw, dim))
+        lin = np.zeros((nw, dim))
+        spin = np.zeros((nw, dim, dim))
+        ref = np.zeros((nw, dim))
+        for k, m in enumerate(self.motions):
+            if m is not None:
+                rot[k], trans[k] = m.pose(t)
+                lin[k], spin[k] = m.velocity_field(t)
+                ref[k] = m.reference_point(t)
+        return rot, trans, lin, spin, ref
+
+    def _apply_poses(self, t: float, force: bool = False) -> None:
+        if not (force or self.walls.moving):
+            return
+        rot, trans, lin, spin, ref = self.wall_poses(t)
+        self.walls.set_poses(rot, trans, lin, spin)
+        self.fluid.wall_ref.from_numpy(ref.astype(backend.numpy_real()))
+
     def _warn_about_steps(self):
         cfg = self.config
+        for w in cfg.walls:
+            if w.motion is not None:
+                vmax = w.motion.max_speed(np.asarray(cfg.domain.min), np.asarray(cfg.domain.max))
+                if vmax > 0.1 * cfg.fluid.sound_speed:
+                    self.warnings.append(f"{cfg.source}: [[walls]] '{w.name}' motion: the wall moves at up to "
+                                         f"{vmax:.3g} m/s within the domain, over 0.1 of the sound speed "
+                                         f"({cfg.fluid.sound_speed:g} m/s): raise sound_speed")
         lim = self.fluid.time_step_limits(cfg.method.time_step_factor, 0.0, float(np.linalg.norm(cfg.fluid.gravity)),
                                           cfg.walls)
         name, smallest = min(lim.items(), key=lambda kv: kv[1])
@@ -170,6 +203,7 @@ class Simulation:
         self._check_alive()
         dt = self._dt if max_dt is None else min(self._dt, max_dt)
         m = self.config.method
+        self._apply_poses(self.time + dt)  # the forces of this step act at its end
         next_dt = self.stepper.step(dt, m.time_step_factor, min(self._static_limit, 1e30))
         self.time += dt
         self.steps += 1
@@ -246,6 +280,48 @@ class Simulation:
         f = self.fluid.wall_force.to_numpy()
         return {w.name: f[k].astype(float) for k, w in enumerate(self.config.walls)}
 
+    def wall_torques(self) -> dict:
+        """{wall name: torque on the wall [N m] (2D: N m per m depth, about z)} from the last
+        step, about the wall's reference point (its motion's center, else the origin)."""
+        t = self.fluid.wall_torque.to_numpy()
+        return {w.name: t[k].astype(float) for k, w in enumerate(self.config.walls)}
+
+    def wall_load_maps(self) -> dict:
+        """{wall name: surface with the loads of the last step per face}: a dict of
+        ``points`` (P, D) [m] and ``cells`` (F, 3 triangles | 2 segments in 2D) in the wall's
+        current position, and per face ``pressure`` [Pa] (normal push on the wall over the
+        face area; 2D: over the segment length), ``shear`` (F, D) [Pa] (tangential
+        traction, zero with free slip), ``force`` (F, D) [N] (2D: N/m) and ``contacts``.
+        Each contact goes to the face nearest its contact point."""
+        if not self.fluid.snapshot_size:
+            raise RuntimeError("wall load maps need [output] wall_loads = true when the simulation is built")
+        from .walls.loads import face_loads
+
+        count = int(self.fluid.contact_snapshot())
+        if count > self.fluid.snapshot_size:
+            self.warnings.append(f"wall loads at t = {self.time:.6g} s: {count} contacts, only the first "
+                                 f"{self.fluid.snapshot_size} mapped")
+        m = min(count, self.fluid.snapshot_size)
+        wall = self.fluid.snap_wall.to_numpy()[:m]
+        point = self.fluid.snap_point.to_numpy()[:m].astype(float)
+        normal = self.fluid.snap_normal.to_numpy()[:m].astype(float)
+        force = self.fluid.snap_force.to_numpy()[:m].astype(float)
+        rot, trans, _, _, _ = self.wall_poses(self.time)
+        out = {}
+        for k, wg in enumerate(self.wall_geometry):
+            if k not in self._outlines:
+                self._outlines[k] = outline(wg, self.dim, self.config.domain.min, self.config.domain.max)
+            pts0, cells = self._outlines[k]
+            sel = wall == k
+            # into the wall's frame at t = 0, where its outline lives
+            p0 = (point[sel] - trans[k]) @ rot[k]
+            n0 = normal[sel] @ rot[k]
+            f0 = force[sel] @ rot[k]
+            loads = face_loads(pts0, cells, p0, n0, f0)
+            loads = {name: (v @ rot[k].T if v.ndim == 2 else v) for name, v in loads.items()}
+            out[wg.name] = {"points": pts0 @ rot[k].T + trans[k], "cells": cells, **loads}
+        return out
+
     def wall_contacts(self) -> dict:
         c = self.fluid.wall_contacts.to_numpy()
         return {w.name: int(c[k]) for k, w in enumerate(self.config.walls)}
@@ -310,9 +386,25 @@ def _memory_bytes() -> int:
         return 8 << 30
 
 
-def _check_element_count(cfg) -> None:
+def _block_box(cfg, block, walls):
+    """The lattice box of a fluid block: min/max, or the inside wall's bounds cut to the domain."""
+    if block.min is not None:
+        return np.asarray(block.min, float), np.asarray(block.max, float)
+    wall = next(w for w in walls if w.name == block.inside_wall)
+    b = wall.bounds()
+    lo, hi = np.asarray(cfg.domain.min, float), np.asarray(cfg.domain.max, float)
+    if b is None:
+        return lo, hi
+    return np.maximum(b[0], lo), np.minimum(b[1], hi)
+
+
+def _check_element_count(cfg, walls) -> None:
     """CaseError when the fluid blocks need more memory than the machine has."""
-    n = sum(math.prod(lattice_counts(b.min, b.max, cfg.method.element_size)) for b in cfg.fluid_blocks)
+    s0 = cfg.method.element_size
+    n = 0
+    for b in cfg.fluid_blocks:
+        lo, hi = _block_box(cfg, b, walls)
+        n += math.prod(lattice_counts(lo, np.maximum(hi, lo + s0), s0))
     need = n * HOST_BYTES_PER_ELEMENT
     if need > MEMORY_FRACTION * _memory_bytes():
         raise CaseError(f"{cfg.source}: [method] element_size: expected a spacing whose {n:.3g} elements fit in "
@@ -320,25 +412,12 @@ def _check_element_count(cfg) -> None:
                         f"got {cfg.method.element_size!r}")
 
 
-def _check_wall(cfg, k, surfaces, margin) -> None:
-    """CaseError for a wall whose grid misses the domain or does not fit in memory."""
-    wall = cfg.walls[k]
-    where = f"{cfg.source}: [[walls]] #{k + 1} ('{wall.name}')"
-    dlo = np.asarray(cfg.domain.min) - margin
-    dhi = np.asarray(cfg.domain.max) + margin
-    nodes = 0
-    for shape, _, _, lo, hi, voxel in surfaces:
-        misses = bool(np.any(hi < dlo) or np.any(lo > dhi))
-        if shape.bounds() is None:  # a plane: beside the domain when every corner is far on one side
-            corners = np.array(np.meshgrid(*zip(dlo, dhi), indexing="ij")).reshape(len(dlo), -1).T
-            _, phi = shape.closest(corners)
-            misses = bool(np.all(phi > margin) or np.all(phi < -margin))
-        if misses:
-            raise CaseError(f"{where}: expected a wall that reaches the domain {list(cfg.domain.min)}.."
-                            f"{list(cfg.domain.max)}; it is farther than the contact range from it")
-        nodes += math.prod(int(np.ceil((b - a) / voxel)) + 1 for a, b in zip(lo, hi))
-    need = nodes * HOST_BYTES_PER_NODE
-    if need > MEMORY_FRACTION * _memory_bytes():
-        raise CaseError(f"{where} voxel_size: expected a voxel whose {nodes:.3g} grid nodes fit in memory "
-                        f"(~{need / 2**30:.3g} GiB needed, {_memory_bytes() / 2**30:.3g} GiB here), "
-                        f"got {wall.voxel_size!r}")
+def _check_wall_memory(cfg, walls) -> None:
+    """CaseError for a wall whose grid does not fit in memory while it is built."""
+    for k, w in enumerate(walls):
+        nodes = grid_nodes([w])
+        need = nodes * HOST_BYTES_PER_NODE
+        if need > MEMORY_FRACTION * _memory_bytes():
+            raise CaseError(f"{cfg.source}: [[walls]] #{k + 1} ('{w.name}') voxel_size: expected a voxel whose "
+                            f"{nodes:.3g} grid nodes fit in memory (~{need / 2**30:.3g} GiB needed, "
+                            f"{_memory_bytes() / 2**30:.3g} GiB here), got {w.config.voxel_size!r}")

@@ -1,8 +1,14 @@
 """Wall distance grids in Taichi fields and their sampling in a ``ti.func``.
 
-All walls' nodes live in one concatenated field; per-wall origin, spacing, node counts
-and start index are small fields.  Outside a wall's grid the sample reports no contact
-(``hit = 0``): no force, no crash.
+All surfaces' stored bricks live in one concatenated node field, their brick tables in
+one slot field; per-surface origin, spacing, node and brick counts and start indices
+are small fields (layout: :mod:`.sdf`).  Outside a surface's grid, or in a cell with a
+corner in a brick that is not stored (farther than the band from the surface), the
+sample reports no contact (``hit = 0``): no force, no crash.
+
+Each wall has a rigid pose (a moving wall, :mod:`.motion`): its grids stay in the
+wall's frame at t = 0, ``x_world = rot x_0 + trans``; the sample maps the element into
+that frame and the normal back.  The wall velocity at a point is ``lin + spin x``.
 """
 
 
@@ -10,6 +16,7 @@ import numpy as np
 import taichi as ti
 
 from ..backend import numpy_real
+from .sdf import BRICK
 
 SIDE_CODE = {"outside": 1, "inside": -1, "both": 0}
 MIN_OFFSET = 1e-9  # [m] an element this close to the surface has no defined normal
@@ -17,44 +24,96 @@ MIN_OFFSET = 1e-9  # [m] an element this close to the surface has no defined nor
 
 @ti.data_oriented
 class WallSet:
-    def __init__(self, dim: int, grids: list, sides: list[str], owners: list[int], n_walls: int, real):
-        """One entry per contact surface: its grid, fluid side and owning wall."""
+    def __init__(self, dim: int, grids: list, sides: list[str], owners: list[int], n_walls: int, real,
+                 moving: bool = False):
+        """One entry per contact surface: its grid, fluid side and owning wall.
+        `moving`: some wall moves (compiles the pose transform into the sampling)."""
         self.dim = dim
+        self.moving = bool(moving)
         self.n_surfaces = len(grids)
         self.n_walls = n_walls
         nw = max(1, self.n_surfaces)
         total = max(1, sum(g.n_nodes for g in grids))
+        total_bricks = max(1, sum(len(g.slot) for g in grids))
         self.total_nodes = total
+        self.total_bricks = total_bricks
         self.phi = ti.field(real, total)
         self.offset = ti.Vector.field(dim, real, total)
+        self.slot = ti.field(ti.i32, total_bricks)
         self.origin = ti.Vector.field(dim, real, nw)
         self.inv_voxel = ti.field(real, nw)
         self.nodes = ti.Vector.field(dim, ti.i32, nw)
+        self.bricks = ti.Vector.field(dim, ti.i32, nw)
         self.first = ti.field(ti.i32, nw)
+        self.first_brick = ti.field(ti.i32, nw)
         self.side = ti.field(ti.i32, nw)
         self.owner = ti.field(ti.i32, nw)
-        # rigid pose of each wall's frame (moving walls slot in here): x_wall = x - shift
-        self.shift = ti.Vector.field(dim, real, max(1, n_walls))
-        self.velocity = ti.Vector.field(dim, real, max(1, n_walls))
+        nwall = max(1, n_walls)
+        # pose of each wall: x_world = rot x_0 + trans; velocity lin + spin x [m/s]
+        self.rot = ti.Matrix.field(dim, dim, real, nwall)
+        self.trans = ti.Vector.field(dim, real, nwall)
+        self.spin = ti.Matrix.field(dim, dim, real, nwall)
+        self.lin = ti.Vector.field(dim, real, nwall)
+        npr = numpy_real()
+        self.rot.from_numpy(np.tile(np.eye(dim), (nwall, 1, 1)).astype(npr))
         if self.n_surfaces:
-            npr = numpy_real()
+            if total > 2 ** 31 - 1 or total_bricks > 2 ** 31 - 1:
+                raise ValueError(f"wall grids of {total} nodes exceed the 2^31 a Taichi index can address")
             self.phi.from_numpy(np.concatenate([g.phi for g in grids]).astype(npr))
             self.offset.from_numpy(np.concatenate([g.offset for g in grids]).astype(npr))
+            self.slot.from_numpy(np.concatenate([g.slot for g in grids]).astype(np.int32))
             self.origin.from_numpy(np.stack([g.origin for g in grids]).astype(npr))
             self.inv_voxel.from_numpy(np.array([1.0 / g.voxel for g in grids], npr))
             self.nodes.from_numpy(np.array([g.shape for g in grids], np.int32))
+            self.bricks.from_numpy(np.array([g.bricks for g in grids], np.int32))
             self.first.from_numpy(np.cumsum([0] + [g.n_nodes for g in grids[:-1]]).astype(np.int32))
+            self.first_brick.from_numpy(np.cumsum([0] + [len(g.slot) for g in grids[:-1]]).astype(np.int32))
             self.side.from_numpy(np.array([SIDE_CODE[s] for s in sides], np.int32))
             self.owner.from_numpy(np.array(owners, np.int32))
 
     def bytes(self, real_bytes: int) -> int:
-        return self.total_nodes * real_bytes * (1 + self.dim)
+        return self.total_nodes * real_bytes * (1 + self.dim) + 4 * self.total_bricks
+
+    def set_poses(self, rot: np.ndarray, trans: np.ndarray, lin: np.ndarray, spin: np.ndarray) -> None:
+        """All walls' poses and velocity fields at once: arrays (n_walls, D, D) / (n_walls, D)."""
+        npr = numpy_real()
+        self.rot.from_numpy(np.ascontiguousarray(rot, npr))
+        self.trans.from_numpy(np.ascontiguousarray(trans, npr))
+        self.lin.from_numpy(np.ascontiguousarray(lin, npr))
+        self.spin.from_numpy(np.ascontiguousarray(spin, npr))
+
+    @ti.func
+    def velocity_at(self, wall, x):
+        """Velocity [m/s] of wall `wall` at the world point x."""
+        v = ti.Vector.zero(float, self.dim)
+        if ti.static(self.moving):
+            v = self.lin[wall] + self.spin[wall] @ x
+        return v
+
+    @ti.func
+    def node(self, w, idx):
+        """Storage index of node idx of surface w, or -1 when its brick is not stored."""
+        bl = 0
+        ll = 0
+        for a in ti.static(range(self.dim)):
+            ax = ti.static(self.dim - 1 - a)
+            bl = bl * self.bricks[w][ax] + idx[ax] // BRICK
+            ll = ll * BRICK + idx[ax] % BRICK
+        s = self.slot[self.first_brick[w] + bl]
+        k = -1
+        if s >= 0:
+            k = self.first[w] + s * ti.static(BRICK ** self.dim) + ll
+        return k
 
     @ti.func
     def sample(self, w, x):
         """Distance d [m] from surface w on the fluid side (< 0 once through a closed
-        wall), unit normal n towards the fluid, and hit = 1 inside the grid."""
-        u = (x - self.shift[self.owner[w]] - self.origin[w]) * self.inv_voxel[w]
+        wall), unit normal n towards the fluid, and hit = 1 inside the stored band."""
+        xl = x
+        if ti.static(self.moving):
+            wall = self.owner[w]
+            xl = self.rot[wall].transpose() @ (x - self.trans[wall])
+        u = (xl - self.origin[w]) * self.inv_voxel[w]
         hit = 1
         base = ti.Vector([0] * self.dim)
         frac = ti.Vector([0.0] * self.dim)
@@ -72,24 +131,23 @@ class WallSet:
             n_neg = 0
             for c in ti.static(ti.grouped(ti.ndrange(*([2] * self.dim)))):
                 wgt = 1.0
-                idx = 0
-                stride = 1
                 for a in ti.static(range(self.dim)):
                     if ti.static(c[a] == 1):
                         wgt *= frac[a]
                     else:
                         wgt *= 1.0 - frac[a]
-                    idx += (base[a] + c[a]) * stride
-                    stride *= self.nodes[w][a]
-                k = self.first[w] + idx
-                phi += wgt * self.phi[k]
-                off += wgt * self.offset[k]
-                if self.phi[k] < 0.0:
-                    n_neg += 1
+                k = self.node(w, base + c)
+                if k < 0:
+                    hit = 0
+                else:
+                    phi += wgt * self.phi[k]
+                    off += wgt * self.offset[k]
+                    if self.phi[k] < 0.0:
+                        n_neg += 1
             length = off.norm()
             if length < MIN_OFFSET:
                 hit = 0
-            else:
+            if hit:
                 # corners on one side: the interpolated distance is accurate, also in a
                 # concave corner where offsets to different faces average to a short
                 # vector; corners on both sides (the element is at the surface, or by
@@ -102,4 +160,6 @@ class WallSet:
                     s = 1.0 * self.side[w] * ti.select(phi >= 0.0, 1.0, -1.0)
                 d = s * dist
                 n = (-s / length) * off
+                if ti.static(self.moving):
+                    n = self.rot[self.owner[w]] @ n
         return d, n, hit

@@ -150,6 +150,28 @@ class Polygon(Polyline):
         return q, np.where(inside, -d, d)
 
 
+class MultiPolygon(Shape):
+    """Several closed 2D loops as one solid (even-odd rule: a loop inside another is a
+    hole): the section of a mesh cut by z = 0.  Negative inside."""
+
+    def __init__(self, loops):
+        self.loops = [np.asarray(p, float) for p in loops]
+
+    def bounds(self):
+        pts = np.concatenate(self.loops)
+        return pts.min(axis=0), pts.max(axis=0)
+
+    def closest(self, pts):
+        pts = np.asarray(pts, float)
+        a = np.concatenate(self.loops)
+        b = np.concatenate([np.roll(p, -1, axis=0) for p in self.loops])
+        q, d, _ = _closest_on_segments(pts, a, b)
+        inside = np.zeros(len(pts), bool)
+        for loop in self.loops:
+            inside ^= Polygon(loop).closest(pts)[1] < 0.0
+        return q, np.where(inside, -d, d)
+
+
 def contact_surfaces(wall) -> list:
     """(shape, fluid_side) pairs that make up a wall's contact.
 
@@ -164,13 +186,210 @@ def contact_surfaces(wall) -> list:
 
 
 def make_shape(wall) -> Shape:
-    """The shape of a validated wall config."""
+    """The shape of a validated primitive wall config (meshes: walls.build)."""
     if wall.shape == "box":
         return Box(wall.min, wall.max)
     if wall.shape == "plane":
         return Plane(wall.point, wall.normal)
+    if wall.shape == "sphere":
+        return Sphere(wall.center, wall.radius)
+    if wall.shape == "cylinder":
+        return Cylinder(wall.center, wall.axis, wall.radius, wall.length)
     if wall.shape == "polygon":
         return Polygon(wall.points)
     if wall.shape == "polyline":
         return Polyline(wall.points)
     raise ValueError(f"unknown wall shape {wall.shape!r}")
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, float)
+    n = np.linalg.norm(v)
+    if not np.isfinite(n) or n == 0.0:
+        raise ValueError(f"a direction must be a finite non-zero vector, got {v.tolist()}")
+    return v / n
+
+
+def _perpendicular(a: np.ndarray) -> np.ndarray:
+    """A unit vector perpendicular to the unit 3-vector a, chosen deterministically."""
+    # cross with the world axis least aligned with a: never close to parallel
+    e = np.zeros(3)
+    e[np.argmin(np.abs(a))] = 1.0
+    u = np.cross(a, e)
+    return u / np.linalg.norm(u)
+
+
+class Sphere(Shape):
+    """Circle (2D) or sphere (3D) of ``radius`` [m] about ``center`` [m]; negative inside.
+
+    At the exact centre every surface point is nearest; +x is taken, so the answer
+    is deterministic."""
+
+    def __init__(self, center, radius):
+        self.center = np.asarray(center, float)
+        self.radius = float(radius)
+        if not self.radius > 0.0:
+            raise ValueError(f"sphere radius must be > 0 m, got {radius}")
+
+    def bounds(self):
+        return self.center - self.radius, self.center + self.radius
+
+    def closest(self, pts):
+        pts = np.asarray(pts, float)
+        d = pts - self.center
+        r = np.linalg.norm(d, axis=1)
+        at_centre = r == 0.0
+        direction = d / np.where(at_centre, 1.0, r)[:, None]
+        direction[at_centre] = np.eye(pts.shape[1])[0]
+        return self.center + self.radius * direction, r - self.radius
+
+
+class Cylinder(Shape):
+    """Solid circular cylinder with flat caps (3D): negative inside.
+
+    ``center`` [m] is the midpoint of the axis segment, ``axis`` any non-zero vector
+    (normalised here), ``radius`` [m], ``length`` [m] the full length between the caps.
+    The closest point is exact on the side, the caps and the rim circles: in the
+    (radial, axial) half-plane the solid is a rectangle, so it is a 2D box query."""
+
+    def __init__(self, center, axis, radius, length):
+        self.center = np.asarray(center, float)
+        if self.center.shape != (3,):
+            raise ValueError("a cylinder is 3D: center needs 3 components")
+        self.axis = _unit(axis)
+        self.radius = float(radius)
+        self.length = float(length)
+        if not (self.radius > 0.0 and self.length > 0.0):
+            raise ValueError(f"cylinder radius and length must be > 0 m, got {radius}, {length}")
+        self._u = _perpendicular(self.axis)  # radial direction used on the axis itself
+
+    def bounds(self):
+        # the caps are discs: per world axis k a disc of radius R normal to a spans
+        # R * sqrt(1 - a_k^2) about its centre
+        half = 0.5 * self.length * np.abs(self.axis) + self.radius * np.sqrt(np.clip(1.0 - self.axis**2, 0.0, None))
+        return self.center - half, self.center + half
+
+    def closest(self, pts):
+        pts = np.asarray(pts, float)
+        d = pts - self.center
+        h = d @ self.axis  # axial coordinate
+        radial = d - h[:, None] * self.axis
+        # twice: near the axis the first pass leaves an axial round-off part comparable to
+        # the radial part, which would tilt the direction e off the side
+        radial -= (radial @ self.axis)[:, None] * self.axis
+        rho = np.linalg.norm(radial, axis=1)
+        on_axis = rho == 0.0
+        e = radial / np.where(on_axis, 1.0, rho)[:, None]
+        e[on_axis] = self._u
+        half = 0.5 * self.length
+
+        # outside: clamp to the rectangle [0, R] x [-L/2, L/2]
+        rho_c = np.minimum(rho, self.radius)
+        h_c = np.clip(h, -half, half)
+        outside = (rho > self.radius) | (np.abs(h) > half)
+        dist_out = np.hypot(rho - rho_c, h - h_c)
+
+        # inside: the nearer of the side and the cap on the point's side (+cap at h = 0)
+        to_side = self.radius - rho
+        to_cap = half - np.abs(h)
+        side_nearer = to_side <= to_cap
+        rho_in = np.where(side_nearer, self.radius, rho)
+        h_in = np.where(side_nearer, h, np.where(h >= 0.0, half, -half))
+
+        rho_q = np.where(outside, rho_c, rho_in)
+        h_q = np.where(outside, h_c, h_in)
+        q = self.center + h_q[:, None] * self.axis + rho_q[:, None] * e
+        phi = np.where(outside, dist_out, -np.minimum(to_side, to_cap))
+        return q, phi
+
+
+class TriangleMesh(Shape):
+    """A 3D triangle mesh held on the host: ``vertices`` (V, 3) float64 [m], ``faces``
+    (F, 3) int64, and ``closed`` (a watertight solid, negative inside) or an open surface.
+
+    ``closest`` is exact but brute force, O(N * F) work in chunks: meant for tests and
+    small point sets, not for voxelising a large mesh.  trimesh's own
+    ``proximity.closest_point`` / ``contains`` need the optional ``rtree`` package, which
+    is not a dependency, so the per-triangle query ``trimesh.triangles.closest_point`` is
+    used and the sign of a closed mesh comes from the generalised winding number (exact
+    for a watertight mesh of either orientation, no ray-casting edge cases)."""
+
+    def __init__(self, vertices, faces, closed: bool):
+        self.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+        self.faces = np.ascontiguousarray(faces, dtype=np.int64)
+        self.closed = bool(closed)  # instance attribute: a mesh may be either
+        if self.vertices.ndim != 2 or self.vertices.shape[1] != 3 or len(self.vertices) == 0:
+            raise ValueError(f"mesh vertices must be a non-empty (V, 3) array, got shape {self.vertices.shape}")
+        if self.faces.ndim != 2 or self.faces.shape[1] != 3 or len(self.faces) == 0:
+            raise ValueError(f"mesh faces must be a non-empty (F, 3) array, got shape {self.faces.shape}")
+        if not np.all(np.isfinite(self.vertices)):
+            raise ValueError("mesh vertices must be finite")
+        if self.faces.min() < 0 or self.faces.max() >= len(self.vertices):
+            raise ValueError("mesh faces index vertices out of range")
+
+    @classmethod
+    def from_trimesh(cls, mesh, closed: bool | None = None) -> "TriangleMesh":
+        """Wrap a ``trimesh.Trimesh``; ``closed`` defaults to its watertightness."""
+        closed = bool(mesh.is_watertight) if closed is None else closed
+        return cls(mesh.vertices, mesh.faces, closed)
+
+    def bounds(self):
+        return self.vertices.min(axis=0), self.vertices.max(axis=0)
+
+    def content_hash(self) -> str:
+        """Hex sha256 of the mesh content, a cache key: a header with V, F and closed,
+        then the vertices as little-endian float64 and the faces as little-endian int64,
+        both in C order (the header keeps the vertex/face split unambiguous)."""
+        import hashlib
+
+        h = hashlib.sha256()
+        h.update(f"TriangleMesh V={len(self.vertices)} F={len(self.faces)} closed={int(self.closed)}\n".encode())
+        h.update(np.ascontiguousarray(self.vertices, dtype="<f8").tobytes())
+        h.update(np.ascontiguousarray(self.faces, dtype="<i8").tobytes())
+        return h.hexdigest()
+
+    def closest(self, pts, chunk_pairs: int = 250_000):
+        from trimesh.triangles import closest_point as closest_on_triangles
+
+        pts = np.asarray(pts, float)
+        tri = self.vertices[self.faces]  # (F, 3, 3)
+        n_faces = len(tri)
+        q = np.empty_like(pts)
+        phi = np.empty(len(pts))
+        step = max(1, chunk_pairs // n_faces)
+        for s in range(0, len(pts), step):
+            p = pts[s : s + step]
+            # every (point, triangle) pair of the chunk
+            cand = closest_on_triangles(np.tile(tri, (len(p), 1, 1)), np.repeat(p, n_faces, axis=0))
+            cand = cand.reshape(len(p), n_faces, 3)
+            d2 = np.sum((cand - p[:, None, :]) ** 2, axis=2)
+            k = np.argmin(d2, axis=1)
+            rows = np.arange(len(p))
+            q[s : s + step] = cand[rows, k]
+            dist = np.sqrt(d2[rows, k])
+            if self.closed:
+                inside = np.abs(self.winding_number(p)) > 0.5
+            else:
+                # open surface: the side of the nearest face (+ on its normal's side), as
+                # Polyline does; only interpolation uses it
+                tk = tri[k]
+                normal = np.cross(tk[:, 1] - tk[:, 0], tk[:, 2] - tk[:, 0])
+                inside = np.einsum("ij,ij->i", p - q[s : s + step], normal) < 0.0
+            phi[s : s + step] = np.where(inside, -dist, dist)
+        return q, phi
+
+    def winding_number(self, pts, chunk_pairs: int = 250_000) -> np.ndarray:
+        """Generalised winding number at each point: the solid angle of all triangles
+        over 4 pi (Van Oosterom & Strackee), +-1 inside a watertight mesh, 0 outside."""
+        pts = np.asarray(pts, float)
+        tri = self.vertices[self.faces]
+        w = np.zeros(len(pts))
+        step = max(1, chunk_pairs // len(tri))
+        for s in range(0, len(pts), step):
+            rel = tri[None, :, :, :] - pts[s : s + step, None, None, :]  # (n, F, 3 corners, 3)
+            a, b, c = rel[:, :, 0], rel[:, :, 1], rel[:, :, 2]
+            la, lb, lc = (np.linalg.norm(x, axis=2) for x in (a, b, c))
+            det = np.sum(a * np.cross(b, c), axis=2)
+            den = la * lb * lc + np.sum(a * b, axis=2) * lc + np.sum(b * c, axis=2) * la + np.sum(c * a, axis=2) * lb
+            w[s : s + step] = np.sum(2.0 * np.arctan2(det, den), axis=1)
+        return w / (4.0 * np.pi)

@@ -1,0 +1,80 @@
+"""Generate the wall meshes of the shipped cases (small binary STL files, metres).
+
+    python boundaries/make_meshes.py        # rewrites funnel.stl, impeller.stl, obstacle.stl here
+
+- funnel.stl    open surface of revolution about the z axis (open top and bottom): a cone
+                from r = 0.15 m at z = 0.35 m down to r = 0.03 m at z = 0.20 m, then a spout
+                of r = 0.03 m down to z = 0.10 m. Used with fluid_side = "both".
+- impeller.stl  closed prism: a four-bladed cross (blade 0.30 m tip to tip, 0.03 m wide)
+                extruded from z = -0.05 to 0.05 m; 2D cases cut it at z = 0.
+- obstacle.stl  closed cube of edge 0.1 m centred at the origin (placed and turned by the
+                case's rotate/translate).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+HERE = Path(__file__).resolve().parent
+FUNNEL_PROFILE = [(0.15, 0.35), (0.03, 0.20), (0.03, 0.10)]  # (r, z) [m]
+FUNNEL_SECTIONS = 48  # around the axis
+FUNNEL_RINGS_PER_SEGMENT = (6, 3)  # subdivisions of the cone and the spout
+IMPELLER_SPAN = 0.30  # [m] tip to tip
+IMPELLER_WIDTH = 0.03  # [m]
+IMPELLER_HEIGHT = 0.10  # [m] extrusion along z
+OBSTACLE_EDGE = 0.10  # [m]
+
+
+def funnel() -> trimesh.Trimesh:
+    rings = [FUNNEL_PROFILE[0]]
+    for (r0, z0), (r1, z1), n in zip(FUNNEL_PROFILE, FUNNEL_PROFILE[1:], FUNNEL_RINGS_PER_SEGMENT):
+        for k in range(1, n + 1):
+            t = k / n
+            rings.append((r0 + t * (r1 - r0), z0 + t * (z1 - z0)))
+    theta = np.linspace(0.0, 2 * np.pi, FUNNEL_SECTIONS, endpoint=False)
+    verts = np.array([[r * np.cos(a), r * np.sin(a), z] for r, z in rings for a in theta])
+    faces = []
+    m = FUNNEL_SECTIONS
+    for i in range(len(rings) - 1):
+        for j in range(m):
+            a, b = i * m + j, i * m + (j + 1) % m
+            c, d = a + m, b + m
+            faces += [[a, b, d], [a, d, c]]  # normals point inwards-up (either side is fluid)
+    return trimesh.Trimesh(verts, np.array(faces), process=False)
+
+
+def impeller() -> trimesh.Trimesh:
+    """A cross outline (star-shaped about the origin, so a fan triangulates its caps)."""
+    s, w = IMPELLER_SPAN / 2, IMPELLER_WIDTH / 2
+    outline = np.array([[s, -w], [s, w], [w, w], [w, s], [-w, s], [-w, w], [-s, w], [-s, -w],
+                        [-w, -w], [-w, -s], [w, -s], [w, -w]])
+    n = len(outline)
+    h = IMPELLER_HEIGHT / 2
+    verts = np.vstack([np.c_[outline, np.full(n, -h)], np.c_[outline, np.full(n, h)], [[0, 0, -h], [0, 0, h]]])
+    bottom, top = 2 * n, 2 * n + 1
+    faces = []
+    for i in range(n):
+        j = (i + 1) % n
+        faces += [[i, j, j + n], [i, j + n, i + n]]  # sides (outline counter-clockwise: outward)
+        faces += [[bottom, j, i], [top, i + n, j + n]]  # caps
+    mesh = trimesh.Trimesh(verts, np.array(faces), process=True)
+    assert mesh.is_watertight and mesh.volume > 0
+    return mesh
+
+
+def obstacle() -> trimesh.Trimesh:
+    return trimesh.creation.box(extents=[OBSTACLE_EDGE] * 3)
+
+
+def main() -> None:
+    for name, mesh in (("funnel", funnel()), ("impeller", impeller()), ("obstacle", obstacle())):
+        path = HERE / f"{name}.stl"
+        mesh.export(path)
+        print(f"{path.name}: {len(mesh.faces)} triangles, watertight {mesh.is_watertight}")
+
+
+if __name__ == "__main__":
+    main()

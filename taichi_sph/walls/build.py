@@ -1,0 +1,224 @@
+"""From the case's [[walls]] to contact surfaces with their distance grids (host side).
+
+Two phases, so that every input error surfaces before Taichi starts:
+
+1. :func:`prepare_walls` reads and checks the geometry (meshes through trimesh, 2D
+   sections of meshes), decides each surface's grid box, and checks memory: no Taichi.
+2. :func:`voxelise_walls` builds the narrow-band grids: primitives exactly on the host,
+   meshes with Taichi kernels (:mod:`.mesh_sdf`), read from the disk cache when the
+   same mesh was voxelised on the same grid before.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import geometry as geo
+from .sdf import BRICK, default_cache_dir, grid_extent, grid_shape, voxelise, voxelise_mesh
+
+VOXEL_MARGIN_CELLS = 2  # extra voxels around a wall's grid beyond the contact/kernel range
+CIRCLE_SEGMENTS = 96  # a 2D circle drawn for wall-load maps
+
+
+@dataclass
+class Surface:
+    shape: object  # geo.Shape or geo.TriangleMesh (wall frame at t = 0)
+    side: str  # "outside" | "inside" | "both"
+    lo: np.ndarray  # grid box [m]
+    hi: np.ndarray
+    grid: object = None  # sdf.VoxelGrid once voxelised
+    cached: bool = False
+
+    def fluid_distance(self, pts: np.ndarray) -> np.ndarray:
+        """Distance of points from the surface on its fluid side (< 0 on a solid side) [m]."""
+        if isinstance(self.shape, geo.TriangleMesh):
+            phi, state = self.grid.sample_host(pts)
+            # outside the grid: away from the surface, on the outer side of a closed mesh
+            phi = np.where(state == 0, np.inf, phi)
+        else:
+            _, phi = self.shape.closest(pts)
+        if self.side == "outside":
+            return phi
+        if self.side == "inside":
+            return -phi
+        return np.abs(phi)
+
+
+@dataclass
+class Wall:
+    name: str
+    config: object
+    side: str  # resolved fluid side
+    surfaces: list = field(default_factory=list)
+    mesh: object = None  # geo.TriangleMesh (3D mesh walls)
+    chains: list = field(default_factory=list)  # 2D: [(points (K, 2), closed)] of the wall's outline
+
+    @property
+    def moving(self) -> bool:
+        return self.config.motion is not None
+
+    def fluid_distance(self, pts) -> np.ndarray:
+        """Fluid-side distance [m] to the nearest of the wall's surfaces (for seeding).
+
+        A tank split into faces is measured as the whole box (a point beyond one face
+        but inside the others is outside the tank)."""
+        if self.config.shape == "box" and self.side == "inside":
+            return -geo.Box(self.config.min, self.config.max).closest(pts)[1]
+        return np.min([s.fluid_distance(pts) for s in self.surfaces], axis=0)
+
+    def bounds(self):
+        """(lo, hi) of the wall's surfaces, or None for a plane."""
+        bs = [s.shape.bounds() for s in self.surfaces]
+        if any(b is None for b in bs):
+            return None
+        return np.min([b[0] for b in bs], axis=0), np.max([b[1] for b in bs], axis=0)
+
+
+class WallInputError(ValueError):
+    """A wall that cannot be built; the message names the file and the key."""
+
+
+def _where(cfg, k) -> str:
+    return f"{cfg.source}: [[walls]] #{k + 1} ('{cfg.walls[k].name}')"
+
+
+def _mesh_wall(cfg, k, dim, warnings):
+    """(side, shapes, mesh, chains) of a mesh wall; WallInputError for bad files."""
+    from .mesh import MeshError, is_watertight, load_mesh, prepare, slice_z0
+
+    w = cfg.walls[k]
+    where = _where(cfg, k)
+    try:
+        tm = load_mesh(w.file, w.scale, w.rotate, w.translate)
+        side = w.fluid_side or ("outside" if is_watertight(tm) else "both")
+        tm, notes = prepare(tm, w.file, want_closed=side != "both")
+        warnings.extend(f"{where} file: {n}" for n in notes)
+        if dim == 3:
+            mesh = geo.TriangleMesh(np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64), side != "both")
+            return side, [mesh], mesh, []
+        chains = slice_z0(tm, w.file)
+    except MeshError as exc:
+        raise WallInputError(f"{where} file: {exc}") from None
+    shapes = []
+    for pts, closed in chains:
+        if side != "both" and not closed:
+            raise WallInputError(f"{where} file: expected the section z = 0 of a closed mesh to be closed loops; "
+                                 f"it has an open chain (fluid_side = 'both' treats the mesh as an open surface)")
+        shapes.append(geo.Polygon(pts) if closed else geo.Polyline(pts))
+    if side != "both" and len(shapes) > 1:
+        shapes = [geo.MultiPolygon([s.points for s in shapes])]
+    return side, shapes, None, chains
+
+
+def prepare_walls(cfg, reach: float, warnings: list) -> list[Wall]:
+    """Every wall's surfaces and grid boxes, checked; raises WallInputError."""
+    dim = cfg.case.dimension
+    walls = []
+    for k, w in enumerate(cfg.walls):
+        margin = reach + VOXEL_MARGIN_CELLS * w.voxel_size
+        if w.shape == "mesh":
+            side, shapes, mesh, chains = _mesh_wall(cfg, k, dim, warnings)
+            pairs = [(s, side) for s in shapes]
+        else:
+            side = w.fluid_side
+            pairs = geo.contact_surfaces(w)
+            mesh, chains = None, []
+        wall = Wall(name=w.name, config=w, side=side, mesh=mesh, chains=chains)
+        for shape, s_side in pairs:
+            lo, hi = grid_extent(shape, cfg.domain.min, cfg.domain.max, margin, clip=not wall.moving)
+            wall.surfaces.append(Surface(shape=shape, side=s_side, lo=lo, hi=hi))
+        _check_reaches_domain(cfg, k, wall, margin)
+        walls.append(wall)
+    return walls
+
+
+def band_width(w, reach: float) -> float:
+    """Half-width [m] of the stored band: the contact reach plus a margin, and at least
+    a brick diagonal, so an absent brick never holds the surface."""
+    margin = reach + VOXEL_MARGIN_CELLS * w.voxel_size
+    return max(margin, math.sqrt(3.0) * BRICK * w.voxel_size)
+
+
+def grid_nodes(walls) -> int:
+    """Dense nodes of all wall grids (the voxelisation's working size)."""
+    return sum(math.prod(grid_shape(s.lo, s.hi, w.config.voxel_size)) for w in walls for s in w.surfaces)
+
+
+def voxelise_walls(walls, reach: float, cache_dir=None) -> None:
+    """Build every surface's grid (Taichi must be initialised when there are meshes)."""
+    cache = default_cache_dir() if cache_dir is None else cache_dir
+    for w in walls:
+        band = band_width(w.config, reach)
+        for s in w.surfaces:
+            if isinstance(s.shape, geo.TriangleMesh):
+                s.grid, s.cached = voxelise_mesh(s.shape, s.lo, s.hi, w.config.voxel_size, band,
+                                                 cache_dir=cache if cache else None)
+            else:
+                s.grid = voxelise(s.shape, s.lo, s.hi, w.config.voxel_size, band)
+
+
+def _check_reaches_domain(cfg, k, wall, margin) -> None:
+    if wall.moving:
+        return  # it may come in later
+    dlo = np.asarray(cfg.domain.min) - margin
+    dhi = np.asarray(cfg.domain.max) + margin
+    for s in wall.surfaces:
+        misses = bool(np.any(s.hi < dlo) or np.any(s.lo > dhi))
+        if s.shape.bounds() is None:  # a plane: beside the domain when every corner is far on one side
+            corners = np.array(np.meshgrid(*zip(dlo, dhi), indexing="ij")).reshape(len(dlo), -1).T
+            _, phi = s.shape.closest(corners)
+            misses = bool(np.all(phi > margin) or np.all(phi < -margin))
+        if misses:
+            raise WallInputError(f"{_where(cfg, k)}: expected a wall that reaches the domain {list(cfg.domain.min)}.."
+                                 f"{list(cfg.domain.max)}; it is farther than the contact range from it")
+
+
+def outline(wall, dim, domain_lo, domain_hi):
+    """The wall's surface for load maps: 3D (vertices (V,3), triangles (F,3)); 2D
+    (points (P,2), segments (S,2)).  Primitives are tessellated."""
+    w = wall.config
+    if dim == 3:
+        if wall.mesh is not None:
+            return wall.mesh.vertices, wall.mesh.faces
+        from .mesh import primitive_mesh
+
+        if w.shape == "box":
+            tm = primitive_mesh("box", min=w.min, max=w.max)
+        elif w.shape == "sphere":
+            tm = primitive_mesh("sphere", center=w.center, radius=w.radius)
+        elif w.shape == "cylinder":
+            tm = primitive_mesh("cylinder", center=w.center, axis=w.axis, radius=w.radius, length=w.length)
+        else:
+            tm = primitive_mesh("plane", point=w.point, normal=w.normal, lo=domain_lo, hi=domain_hi)
+        return np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64)
+    chains = list(wall.chains)
+    if not chains:
+        if w.shape == "box":
+            (x0, y0), (x1, y1) = w.min, w.max
+            chains = [(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]), True)]
+        elif w.shape == "sphere":
+            t = np.linspace(0.0, 2 * np.pi, CIRCLE_SEGMENTS, endpoint=False)
+            chains = [(np.asarray(w.center) + w.radius * np.stack([np.cos(t), np.sin(t)], axis=1), True)]
+        elif w.shape == "polygon":
+            chains = [(np.asarray(w.points), True)]
+        elif w.shape == "polyline":
+            chains = [(np.asarray(w.points), False)]
+        else:  # plane: the line across the domain
+            n = np.asarray(w.normal, float) / np.linalg.norm(w.normal)
+            t = np.array([-n[1], n[0]])
+            half = np.linalg.norm(np.asarray(domain_hi) - np.asarray(domain_lo))
+            p = np.asarray(w.point, float)
+            chains = [(np.stack([p - half * t, p + half * t]), False)]
+    pts, segs = [], []
+    base = 0
+    for c, closed in chains:
+        m = len(c)
+        pts.append(np.asarray(c, float))
+        idx = np.arange(m)
+        nxt = (idx + 1) % m if closed else idx[1:]
+        segs.append(np.stack([base + idx[:len(nxt)], base + nxt], axis=1))
+        base += m
+    return np.concatenate(pts), np.concatenate(segs).astype(np.int64)

@@ -1,0 +1,74 @@
+"""Contact loads mapped onto a wall's faces (host side, for the wall-load files).
+
+Each element-wall contact (point on the surface, normal towards the fluid, force on the
+wall) is given to the face nearest its contact point: triangles in 3D, segments of the
+outline in 2D (per metre of depth).  Per face: ``force`` [N] (2D: N/m), ``pressure``
+[Pa] = -(force . n) / area (a push on the wall is positive), ``shear`` [Pa] = the
+tangential part of force / area, and the number of ``contacts``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+CANDIDATE_FACES = 16  # nearest centroids checked exactly for the closest triangle
+CHUNK = 4096  # contacts per block in the brute-force 2D search
+
+
+def _nearest_segment(pts2, a, b):
+    best = np.zeros(len(pts2), np.int64)
+    for s in range(0, len(pts2), CHUNK):
+        p = pts2[s:s + CHUNK, None, :]
+        e = b - a
+        t = np.clip(np.sum((p - a) * e, axis=2) / np.maximum(np.sum(e * e, axis=1), 1e-300), 0.0, 1.0)
+        q = a + t[..., None] * e
+        best[s:s + CHUNK] = np.argmin(np.sum((p - q) ** 2, axis=2), axis=1)
+    return best
+
+
+def _nearest_triangle(pts, vertices, faces):
+    from scipy.spatial import cKDTree
+    from trimesh.triangles import closest_point
+
+    tri = vertices[faces]
+    tree = cKDTree(tri.mean(axis=1))
+    k = min(CANDIDATE_FACES, len(faces))
+    _, cand = tree.query(pts, k=k)
+    cand = np.asarray(cand).reshape(len(pts), k)
+    d2 = np.empty(cand.shape)
+    for j in range(k):
+        q = closest_point(tri[cand[:, j]], pts)
+        d2[:, j] = np.sum((pts - q) ** 2, axis=1)
+    return cand[np.arange(len(pts)), np.argmin(d2, axis=1)]
+
+
+def face_loads(points, cells, contact_points, normals, forces) -> dict:
+    """Per-face loads of contacts (arrays (M, D)) on the surface points (P, D) / cells (F, 2|3)."""
+    points = np.asarray(points, float)
+    cells = np.asarray(cells, np.int64)
+    dim = points.shape[1]
+    n_faces = len(cells)
+    force = np.zeros((n_faces, dim))
+    normal_push = np.zeros(n_faces)
+    count = np.zeros(n_faces, np.int32)
+    if cells.shape[1] == 2:
+        a, b = points[cells[:, 0]], points[cells[:, 1]]
+        area = np.linalg.norm(b - a, axis=1)
+    else:
+        tri = points[cells]
+        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    if len(contact_points):
+        if cells.shape[1] == 2:
+            face = _nearest_segment(np.asarray(contact_points, float), a, b)
+        else:
+            face = _nearest_triangle(np.asarray(contact_points, float), points, cells)
+        np.add.at(force, face, forces)
+        np.add.at(normal_push, face, -np.sum(forces * normals, axis=1))
+        tangential = forces - np.sum(forces * normals, axis=1)[:, None] * normals
+        shear = np.zeros((n_faces, dim))
+        np.add.at(shear, face, tangential)
+        np.add.at(count, face, 1)
+    else:
+        shear = np.zeros((n_faces, dim))
+    safe = np.maximum(area, 1e-300)
+    return {"pressure": normal_push / safe, "shear": shear / safe[:, None], "force": force, "contacts": count}
