@@ -138,7 +138,7 @@ class _Checker:
             self.fail(where0, "a table of keys", item)
         shape = item.get("shape") if section.name == "walls" else None
         if shape in ("polygon", "polyline") and dim != 2:
-            self.fail(_where(section, index, item, "shape"), "a 3D shape (polygons and polylines are 2D)", shape)
+            self.fail(_where(section, index, item, "shape"), "a shape that exists in 3D (polygons and polylines are 2D)", shape)
         if shape == "cylinder" and dim != 3:
             self.fail(_where(section, index, item, "shape"), "a 2D shape (a cylinder is 3D; use 'sphere' for a circle)",
                       shape)
@@ -158,6 +158,8 @@ class _Checker:
                 out[key.name] = self.value(where, key, item[key.name], dim)
             elif key.default is REQUIRED and (not key.shapes or shape in key.shapes):
                 self.fail(where, f"this key to be set ({key.doc})", show_got=False)
+            elif key.shapes and shape not in key.shapes:
+                out[key.name] = None  # a key of another shape
             else:
                 out[key.name] = key.default
         return out

@@ -224,9 +224,10 @@ class FluidModel:
         return t
 
     @ti.func
-    def surface_force(self, i, surface):
-        """Force of one wall surface on element i [N] (contact, and the pressure
-        correction when on), with the contact's distance d, normal n and whether it acts."""
+    def surface_force(self, i, surface, v_i):
+        """Force of one wall surface on element i moving at v_i [N] (contact, and the
+        pressure correction when on), with the contact's distance d, normal n and whether
+        it acts."""
         st = self.state
         w = self.walls.owner[surface]
         d, n, hit = self.walls.sample(surface, st.x[i])
@@ -234,7 +235,7 @@ class FluidModel:
         touching = 0
         if hit and d < self.wall_hn[w]:
             k = self.wall_fk[w] * st.rho[i] * self.c[None] ** 2 * self.s0 ** (self.dim - 2)
-            v_rel = st.v[i] - self.walls.velocity_at(w, st.x[i] - d * n)
+            v_rel = v_i - self.walls.velocity_at(w, st.x[i] - d * n)
             f = normal_force(d, n, v_rel, self.mass, k, self.wall_fd[w], self.wall_hn[w])
             touching = 1
         if ti.static(self.wall_pressure_correction):
@@ -252,7 +253,7 @@ class FluidModel:
         f = ti.Vector.zero(float, self.dim)
         for surface in range(self.walls.n_surfaces):
             w = self.walls.owner[surface]
-            fs, d, n, touching = self.surface_force(i, surface)
+            fs, d, n, touching = self.surface_force(i, surface, self.state.v[i])
             if touching or fs.norm_sqr() > 0.0:  # atomics only for elements that touch
                 f += fs
                 self.wall_force[w] -= fs
@@ -268,8 +269,10 @@ class FluidModel:
         self.snap_count[None] = 0
         st = self.state
         for i in range(st.n_active[None]):
+            # the step's forces saw v(n+1/2) = v(n+1) - dt/2 a(n+1)
+            v_half = st.v[i] - self.half_dt[None] * st.a[i]
             for surface in range(self.walls.n_surfaces):
-                fs, d, n, touching = self.surface_force(i, surface)
+                fs, d, n, touching = self.surface_force(i, surface, v_half)
                 if touching or fs.norm_sqr() > 0.0:
                     k = ti.atomic_add(self.snap_count[None], 1)
                     if k < self.snapshot_size:

@@ -109,11 +109,12 @@ def test_probe_history(run):
 def test_wall_history(run):
     out, _, _, (forces, contacts, _) = run
     header, rows = _csv(out / "walls.csv")
-    assert header == ["time", "tank.fx", "tank.fy", "tank.contacts"]
+    assert header == ["time", "tank.fx", "tank.fy", "tank.tx", "tank.ty", "tank.tz", "tank.contacts"]
     assert len(rows) == 5
     last = rows[-1]
     np.testing.assert_allclose([float(last[1]), float(last[2])], forces["tank"], rtol=1e-6, atol=1e-6)
-    assert int(last[3]) == contacts["tank"]
+    assert float(last[3]) == float(last[4]) == 0.0  # in-plane forces: torque about z only
+    assert int(last[6]) == contacts["tank"]
 
 
 def test_summary(run):

@@ -31,21 +31,34 @@ def _nearest_triangle(pts, vertices, faces):
     from trimesh.triangles import closest_point
 
     tri = vertices[faces]
-    tree = cKDTree(tri.mean(axis=1))
+    centroid = tri.mean(axis=1)
+    tree = cKDTree(centroid)
     k = min(CANDIDATE_FACES, len(faces))
-    _, cand = tree.query(pts, k=k)
+    dk, cand = tree.query(pts, k=k)
+    dk = np.asarray(dk).reshape(len(pts), k)
     cand = np.asarray(cand).reshape(len(pts), k)
     d2 = np.empty(cand.shape)
     for j in range(k):
         q = closest_point(tri[cand[:, j]], pts)
         d2[:, j] = np.sum((pts - q) ** 2, axis=1)
-    return cand[np.arange(len(pts)), np.argmin(d2, axis=1)]
+    best = cand[np.arange(len(pts)), np.argmin(d2, axis=1)]
+    # a nearer triangle has its centroid within (best distance + its circumradius about
+    # the centroid): search that ball where the k candidates do not cover it
+    reach = np.max(np.linalg.norm(tri - centroid[:, None, :], axis=2))
+    best_d = np.sqrt(np.min(d2, axis=1))
+    for i in np.nonzero(dk[:, -1] < best_d + reach)[0] if k < len(faces) else []:
+        near = np.asarray(tree.query_ball_point(pts[i], best_d[i] + reach), np.int64)
+        q = closest_point(tri[near], np.repeat(pts[i][None], len(near), axis=0))
+        best[i] = near[np.argmin(np.sum((pts[i] - q) ** 2, axis=1))]
+    return best
 
 
 def face_loads(points, cells, contact_points, normals, forces) -> dict:
     """Per-face loads of contacts (arrays (M, D)) on the surface points (P, D) / cells (F, 2|3)."""
     points = np.asarray(points, float)
     cells = np.asarray(cells, np.int64)
+    normals = np.asarray(normals, float)
+    forces = np.asarray(forces, float)
     dim = points.shape[1]
     n_faces = len(cells)
     force = np.zeros((n_faces, dim))
