@@ -41,12 +41,36 @@ FORCE_STEP_FACTOR = 0.25  # dt <= 0.25 sqrt(h / max|a|), Monaghan (1989)
 VISCOUS_STEP_FACTOR = 0.125  # dt <= 0.125 rho h^2 / mu, Morris et al. (1997)
 
 
+MASK_BITS = 31  # wall surfaces a cell mask can tell apart (int32 bits); more: every surface is sampled
+
+
+def surface_cell_mask(grid, boxes) -> np.ndarray:
+    """(num_cells,) int32: bit s set where surface s's box (lo, hi) overlaps the cell,
+    on every cell for a box of None (a moving wall)."""
+    shape = tuple(reversed(grid.n))  # flat index: x fastest
+    mask = np.zeros(shape, np.int64)
+    lo0 = np.asarray(grid.lo)
+    cell = np.asarray(grid.cell)
+    for s, box in enumerate(boxes):
+        if box is None:
+            mask |= 1 << s
+            continue
+        a = np.clip(np.floor((np.asarray(box[0]) - lo0) / cell).astype(int), 0, np.asarray(grid.n) - 1)
+        b = np.clip(np.floor((np.asarray(box[1]) - lo0) / cell).astype(int), 0, np.asarray(grid.n) - 1)
+        if np.any(np.asarray(box[1]) < lo0) or np.any(np.asarray(box[0]) > lo0 + cell * np.asarray(grid.n)):
+            continue
+        sl = tuple(slice(a[k], b[k] + 1) for k in reversed(range(len(a))))
+        mask[sl] |= 1 << s
+    return mask.ravel().astype(np.int32)
+
+
 @ti.data_oriented
 class FluidModel:
     def __init__(self, *, dim, state, grid, kernel, walls, real, rho0, mass, element_size,
-                 eos, tait_exponent, fluid, method, wall_configs, snapshot_size=0):
+                 eos, tait_exponent, fluid, method, wall_configs, snapshot_size=0, surface_boxes=None):
         """snapshot_size: room for that many element-wall contacts in contact_snapshot
-        (per-face wall loads); 0 allocates nothing."""
+        (per-face wall loads); 0 allocates nothing.  surface_boxes: per wall surface the
+        world box (lo, hi) its grid covers, or None for a moving one (see surface_mask)."""
         self.dim = dim
         self.state = state
         self.grid = grid
@@ -102,6 +126,16 @@ class FluidModel:
             self.cut_list.from_numpy(np.array(self.cut_surfaces, np.int32))
             self.cut_d = ti.field(real, state.capacity)
             self.cut_n = ti.Vector.field(dim, real, state.capacity)
+        # per neighbour cell, a bit per wall surface whose grid overlaps the cell (moving
+        # surfaces: every cell): an element samples only those, not every surface
+        self.masked = 0 < walls.n_surfaces <= MASK_BITS
+        if self.masked:
+            self.surface_mask = ti.field(ti.i32, grid.num_cells)
+            self.surface_mask.from_numpy(surface_cell_mask(grid, surface_boxes or [None] * walls.n_surfaces))
+        # 1: walls act (always, in a run); benchmarks/wall_cost.py sets 0 to time the
+        # fluid step alone
+        self.walls_on = ti.field(ti.i32, ())
+        self.walls_on[None] = 1
         self.snapshot_size = int(snapshot_size)
         if self.snapshot_size:
             self.snap_count = ti.field(ti.i32, ())
@@ -251,7 +285,12 @@ class FluidModel:
         """Sum of wall forces on element i [N]; adds the reactions (force, torque about
         the wall's reference point, contact count) to the walls."""
         f = ti.Vector.zero(float, self.dim)
+        mask = -1
+        if ti.static(self.masked):
+            mask = self.surface_mask[self.grid.flat(self.grid.cell_coord(self.state.x[i]))]
         for surface in range(self.walls.n_surfaces):
+            if ((mask >> surface) & 1) == 0:
+                continue
             w = self.walls.owner[surface]
             fs, d, n, touching = self.surface_force(i, surface, self.state.v[i])
             if touching or fs.norm_sqr() > 0.0:  # atomics only for elements that touch
@@ -327,7 +366,8 @@ class FluidModel:
             a = ti.Vector.zero(float, self.dim)
             self.grid.for_each_neighbor(i, st.x[i], st.x, self._force_pair, a)
             if ti.static(self.walls.n_surfaces > 0):
-                a += self.wall_force_on(i) / self.mass
+                if self.walls_on[None]:
+                    a += self.wall_force_on(i) / self.mass
             st.a[i] = a + self.gravity[None]
 
     # --- integration: kick-drift-kick, density drifted with the positions -----------

@@ -95,7 +95,9 @@ class Simulation:
                                 tait_exponent=cfg.fluid.tait_exponent, fluid=cfg.fluid,
                                 method=cfg.method, wall_configs=cfg.walls,
                                 snapshot_size=(SNAPSHOT_CONTACTS_PER_ELEMENT * self.n_initial
-                                               if cfg.output.wall_loads and cfg.walls else 0))
+                                               if cfg.output.wall_loads and cfg.walls else 0),
+                                surface_boxes=[None if self.wall_geometry[k].moving else (sf.lo, sf.hi)
+                                               for sf, k in surfaces])
         self.stepper = Stepper(self.fluid, self.grid, self.state)
         self.probes = ProbeSet(dim, cfg.probes, self.state, self.grid, self.kernel, self.mass, real)
 
