@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import geometry as geo
-from .sdf import BRICK, default_cache_dir, grid_extent, grid_shape, voxelise, voxelise_mesh
+from .sdf import brick_diagonal, default_cache_dir, grid_extent, grid_shape, voxelise, voxelise_mesh
 
 VOXEL_MARGIN_CELLS = 2  # extra voxels around a wall's grid beyond the contact/kernel range
 CIRCLE_SEGMENTS = 96  # a 2D circle drawn for wall-load maps
@@ -139,7 +139,7 @@ def band_width(w, reach: float) -> float:
     """Half-width [m] of the stored band: the contact reach plus a margin, and at least
     a brick diagonal, so an absent brick never holds the surface."""
     margin = reach + VOXEL_MARGIN_CELLS * w.voxel_size
-    return max(margin, math.sqrt(3.0) * BRICK * w.voxel_size)
+    return max(margin, brick_diagonal(3, w.voxel_size) + w.voxel_size)
 
 
 def grid_nodes(walls) -> int:

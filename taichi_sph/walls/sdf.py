@@ -34,7 +34,8 @@ from .geometry import Plane, Shape
 BRICK = 4  # nodes per brick edge
 ABSENT_POSITIVE = -1  # brick not stored, all its nodes have phi > band
 ABSENT_NEGATIVE = -2  # brick not stored, all its nodes have phi < -band
-CACHE_VERSION = 1  # bump when the stored layout or the algorithm changes
+CACHE_VERSION = 2  # bump when the stored layout or the algorithm changes
+FAR = 1e20  # [m] distance stored for a node whose distance was not computed
 
 
 @dataclass
@@ -111,6 +112,11 @@ def node_positions(origin, voxel, shape) -> np.ndarray:
     return np.stack([m.ravel(order="F") for m in mesh], axis=1)
 
 
+def brick_diagonal(dim: int, voxel: float) -> float:
+    """[m] the farthest two nodes of one brick are apart."""
+    return float(np.sqrt(dim)) * (BRICK - 1) * voxel
+
+
 def grid_shape(lo, hi, voxel) -> tuple:
     n = tuple(int(np.ceil((b - a) / voxel - 1e-9)) + 1 for a, b in zip(lo, hi))
     return tuple(max(2, k) for k in n)
@@ -163,10 +169,11 @@ def compress(origin, voxel, shape, phi, offset, band: float | None, meta=None) -
     slot[keep] = np.arange(int(keep.sum()), dtype=np.int32)
     first = phi_b[:, 0]
     slot[~keep & (first < 0)] = ABSENT_NEGATIVE
-    # padding nodes are never read by the sampling; store them as 0 to keep arrays finite
+    # nodes without a distance (beyond a mesh's computed band; padding, which the sampling
+    # never reads) are stored as far away on their side: no contact from cells touching them
     phi_k = phi_b[keep].reshape(-1)
     off_k = off_b[keep].reshape(-1, dim)
-    phi_k = np.where(np.isfinite(phi_k), phi_k, 0.0)
+    phi_k = np.where(np.isfinite(phi_k), phi_k, np.where(phi_k < 0, -FAR, FAR))
     return VoxelGrid(origin=np.asarray(origin, float), voxel=float(voxel), shape=tuple(shape), bricks=bricks,
                      slot=slot, phi=phi_k, offset=off_k, meta=dict(meta or {}))
 
@@ -197,7 +204,9 @@ def voxelise_mesh(mesh, lo, hi, voxel: float, band: float, cache_dir: Path | Non
             return grid, True
     from .mesh_sdf import mesh_distance_grid
 
-    phi, off = mesh_distance_grid(mesh.vertices, mesh.faces, lo, voxel, n, band, mesh.closed)
+    # exact distances over every brick that is kept: the band plus a brick diagonal
+    phi, off = mesh_distance_grid(mesh.vertices, mesh.faces, lo, voxel, n, band + brick_diagonal(len(n), voxel),
+                                  mesh.closed)
     grid = compress(lo, voxel, n, phi, off, band, meta={"key": key})
     if path is not None:
         _write_cache(path, grid)
