@@ -72,6 +72,15 @@ def _build(config, args):
         sim = Simulation(config, arch=args.arch, precision=args.precision)
     for text in sim.warnings:
         print(f"{PROG}: warning: {text}", file=sys.stderr)
+    if not quiet:
+        for w in sim.wall_geometry:
+            rep = w.field_report()
+            if rep["source"] == "voxelised mesh":
+                print(f"{PROG}: wall '{w.name}': mesh voxelised in {rep['seconds']:.2g} s "
+                      f"({rep['stored_nodes']} nodes in the band), cached for the next run", file=sys.stderr)
+            elif rep["source"] == "cache":
+                print(f"{PROG}: wall '{w.name}': distance field read from the cache in {rep['seconds']:.2g} s",
+                      file=sys.stderr)
     return sim
 
 
@@ -107,10 +116,12 @@ def format_info(info: dict, end_time: float) -> str:
                               f"~{end_time / dt:.0f} steps to t = {end_time:g} s"))
     for name, limit in d.pop("time_step_limits_s").items():
         rows.append((f"  limit {name}", f"{limit:.6g} s"))
-    stiffness, voxels = d.pop("wall_stiffness"), d.pop("wall_voxels")
+    stiffness, fields = d.pop("wall_stiffness"), d.pop("wall_fields")
     for name, k in stiffness.items():
+        f = fields[name]
         rows.append((f"wall {name}", f"K = {k:.6g} {'N/m per m depth' if per_depth else 'N/m'}, "
-                                     f"voxels {_dims(voxels[name])}"))
+                                     f"field {f['stored_nodes']} of {f['grid_nodes']} nodes stored "
+                                     f"({f['source']}, {f['seconds']:.2g} s)"))
     mem = d.pop("memory_bytes")
     rows.append(("memory", f"particles {_bytes(mem['particles'])} ({mem['per_particle']} B each), "
                            f"cells {_bytes(mem['cells'])}, walls {_bytes(mem['walls'])}"))

@@ -362,8 +362,7 @@ class Simulation:
             "time_step_s": cfg.method.fixed_time_step or min(lim.values()),
             "fixed_time_step": cfg.method.fixed_time_step is not None,
             "wall_stiffness": k_walls,
-            "wall_voxels": {w.name: int(sum(g.n_nodes for g, o in zip(self.voxel_grids, self.walls.owner.to_numpy()) if o == k))
-                            for k, w in enumerate(cfg.walls)},
+            "wall_fields": {w.name: w.field_report() for w in self.wall_geometry},
             "memory_bytes": {
                 "particles": particle_bytes * self.n_initial,
                 "per_particle": particle_bytes,

@@ -12,6 +12,7 @@ Two phases, so that every input error surfaces before Taichi starts:
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,6 +56,16 @@ class Wall:
     surfaces: list = field(default_factory=list)
     mesh: object = None  # geo.TriangleMesh (3D mesh walls)
     chains: list = field(default_factory=list)  # 2D: [(points (K, 2), closed)] of the wall's outline
+    build_seconds: float = 0.0  # time to voxelise (or read from the cache)
+
+    def field_report(self) -> dict:
+        """Stored and dense node counts of the wall's grids, and how they were made."""
+        meshes = [s for s in self.surfaces if isinstance(s.shape, geo.TriangleMesh)]
+        return {"stored_nodes": int(sum(s.grid.n_nodes for s in self.surfaces)),
+                "grid_nodes": int(sum(s.grid.n_grid_nodes for s in self.surfaces)),
+                "seconds": self.build_seconds,
+                "source": ("cache" if meshes and all(s.cached for s in meshes)
+                           else "voxelised mesh" if meshes else "exact primitive")}
 
     @property
     def moving(self) -> bool:
@@ -151,6 +162,7 @@ def voxelise_walls(walls, reach: float, cache_dir=None) -> None:
     """Build every surface's grid (Taichi must be initialised when there are meshes)."""
     cache = default_cache_dir() if cache_dir is None else cache_dir
     for w in walls:
+        t0 = time.perf_counter()
         band = band_width(w.config, reach)
         for s in w.surfaces:
             if isinstance(s.shape, geo.TriangleMesh):
@@ -158,6 +170,7 @@ def voxelise_walls(walls, reach: float, cache_dir=None) -> None:
                                                  cache_dir=cache if cache else None)
             else:
                 s.grid = voxelise(s.shape, s.lo, s.hi, w.config.voxel_size, band)
+        w.build_seconds = time.perf_counter() - t0
 
 
 def _check_reaches_domain(cfg, k, wall, margin) -> None:

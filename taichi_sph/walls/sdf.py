@@ -35,7 +35,8 @@ BRICK = 4  # nodes per brick edge
 ABSENT_POSITIVE = -1  # brick not stored, all its nodes have phi > band
 ABSENT_NEGATIVE = -2  # brick not stored, all its nodes have phi < -band
 CACHE_VERSION = 2  # bump when the stored layout or the algorithm changes
-FAR = 1e20  # [m] distance stored for a node whose distance was not computed
+FAR = float(np.float32(1e20))  # [m] distance stored for a node whose distance was not computed
+                               # (float32-exact, so a cached field reads back identical)
 
 
 @dataclass
@@ -244,7 +245,8 @@ def _read_cache(path: Path) -> VoxelGrid | None:
     try:
         with np.load(path) as z:
             return VoxelGrid(origin=z["origin"], voxel=float(z["voxel"]), shape=tuple(int(x) for x in z["shape"]),
-                             bricks=tuple(int(x) for x in z["bricks"]), slot=z["slot"], phi=z["phi"],
-                             offset=z["offset"], meta={"key": str(z["key"]), "cached": str(path)})
-    except (OSError, KeyError, ValueError):
-        return None  # unreadable: build it again
+                             bricks=tuple(int(x) for x in z["bricks"]), slot=z["slot"],
+                             phi=z["phi"].astype(np.float64), offset=z["offset"].astype(np.float64),
+                             meta={"key": str(z["key"]), "cached": str(path)})
+    except Exception:  # noqa: BLE001 - truncated, corrupt or foreign file: build it again
+        return None
