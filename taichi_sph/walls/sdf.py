@@ -153,10 +153,13 @@ def compress(origin, voxel, shape, phi, offset, band: float | None, meta=None) -
     padded = tuple(b * BRICK for b in bricks)
     # (x, y, z) index order -> padded array indexed [z, y, x] in C order = x fastest
     rev = tuple(reversed(shape))
-    phi_d = np.full(tuple(reversed(padded)), np.inf, np.float64)
-    phi_d[tuple(slice(0, n) for n in rev)] = np.asarray(phi, float).reshape(rev)
-    off_d = np.zeros(tuple(reversed(padded)) + (dim,), np.float64)
-    off_d[tuple(slice(0, n) for n in rev)] = np.asarray(offset, float).reshape(rev + (dim,))
+    # keep the input precision (float32 from the mesh voxeliser: half the memory)
+    dtype = np.float32 if np.asarray(phi).dtype == np.float32 else np.float64
+    phi_d = np.full(tuple(reversed(padded)), np.inf, dtype)
+    phi_d[tuple(slice(0, n) for n in rev)] = np.asarray(phi, dtype).reshape(rev)
+    off_d = np.zeros(tuple(reversed(padded)) + (dim,), dtype)
+    off_d[tuple(slice(0, n) for n in rev)] = np.asarray(offset, dtype).reshape(rev + (dim,))
+    del phi, offset
     # split into bricks: axes (bz, lz, by, ly, bx, lx) -> (bz, by, bx, lz, ly, lx)
     split = []
     for b in reversed(bricks):
@@ -246,7 +249,7 @@ def _read_cache(path: Path) -> VoxelGrid | None:
         with np.load(path) as z:
             return VoxelGrid(origin=z["origin"], voxel=float(z["voxel"]), shape=tuple(int(x) for x in z["shape"]),
                              bricks=tuple(int(x) for x in z["bricks"]), slot=z["slot"],
-                             phi=z["phi"].astype(np.float64), offset=z["offset"].astype(np.float64),
+                             phi=z["phi"], offset=z["offset"],
                              meta={"key": str(z["key"]), "cached": str(path)})
     except Exception:  # noqa: BLE001 - truncated, corrupt or foreign file: build it again
         return None
