@@ -4,10 +4,11 @@
     python benchmarks/wall_cost.py --steps 400
 
 For each case: build (wall voxelisation and cache reading timed), warm up (kernel compile),
-then time the same number of steps with the walls acting and with them switched off
-(``FluidModel.walls_on``, a benchmark-only switch; over a few hundred steps the elements
-move a few millimetres, so the neighbour work is the same).  The wall share is
-(t_on - t_off) / t_on.  Prints numbers; asserts nothing.
+then time a number of steps, and the same number of launches of a kernel that does only
+the wall part of a step (every element against every wall surface, FluidModel.wall_force_on),
+alternately four times each, keeping the fastest of each.  The wall share is
+t_walls / t_step (an upper bound: the wall kernel pays its own launch).  Prints numbers;
+asserts nothing.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+REPEATS = 4
 
 
 def obstacles_case():
@@ -37,21 +39,34 @@ def measure(name, build, steps):
     t0 = time.perf_counter()
     sim = build()
     t_build = time.perf_counter() - t0
+    fluid, state = sim.fluid, sim.state
+    sink = ti.Vector.field(sim.dim, ti.f32, state.capacity)
+
+    @ti.kernel
+    def walls_only():
+        # the wall part of a step: every element against every wall surface, as in the step
+        for i in range(state.n_active[None]):
+            sink[i] = fluid.wall_force_on(i)
+
     for _ in range(20):  # compile and settle
         sim.step()
+        walls_only()
     ti.sync()
-    timings = {}
-    for on in (1, 0, 1):  # on twice: the first 'on' run also warms the caches
-        sim.fluid.walls_on[None] = on
+    t_step, t_walls = [], []
+    for _ in range(REPEATS):  # alternate, keep the fastest of each: the machine is shared
         t0 = time.perf_counter()
         for _ in range(steps):
             sim.step()
         ti.sync()
-        timings[on] = time.perf_counter() - t0
-    sim.fluid.walls_on[None] = 1
-    share = (timings[1] - timings[0]) / timings[1]
+        t_step.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            walls_only()
+        ti.sync()
+        t_walls.append(time.perf_counter() - t0)
     n = sim.n_particles
-    print(f"{name:28s} {n:8d} {t_build:8.2f} {n * steps / timings[1]:12.3e} {n * steps / timings[0]:12.3e} "
+    share = min(t_walls) / min(t_step)
+    print(f"{name:28s} {n:8d} {t_build:8.2f} {n * steps / min(t_step):12.3e} {1e6 * min(t_walls) / steps:12.1f} "
           f"{100 * share:8.1f}")
 
 
@@ -68,7 +83,7 @@ def main() -> None:
         "dam_break_3d + 3 obstacles": lambda: Simulation.from_dict(obstacles_case(), base_dir=ROOT / "cases",
                                                                    arch=args.arch),
     }
-    print(f"{'case':28s} {'elements':>8s} {'build_s':>8s} {'p-steps/s':>12s} {'no walls':>12s} {'wall %':>8s}")
+    print(f"{'case':28s} {'elements':>8s} {'build_s':>8s} {'p-steps/s':>12s} {'walls us/step':>12s} {'wall %':>8s}")
     for name, build in cases.items():
         measure(name, build, args.steps)
 

@@ -132,10 +132,6 @@ class FluidModel:
         if self.masked:
             self.surface_mask = ti.field(ti.i32, grid.num_cells)
             self.surface_mask.from_numpy(surface_cell_mask(grid, surface_boxes or [None] * walls.n_surfaces))
-        # 1: walls act (always, in a run); benchmarks/wall_cost.py sets 0 to time the
-        # fluid step alone
-        self.walls_on = ti.field(ti.i32, ())
-        self.walls_on[None] = 1
         self.snapshot_size = int(snapshot_size)
         if self.snapshot_size:
             self.snap_count = ti.field(ti.i32, ())
@@ -366,8 +362,7 @@ class FluidModel:
             a = ti.Vector.zero(float, self.dim)
             self.grid.for_each_neighbor(i, st.x[i], st.x, self._force_pair, a)
             if ti.static(self.walls.n_surfaces > 0):
-                if self.walls_on[None]:
-                    a += self.wall_force_on(i) / self.mass
+                a += self.wall_force_on(i) / self.mass
             st.a[i] = a + self.gravity[None]
 
     # --- integration: kick-drift-kick, density drifted with the positions -----------
