@@ -9,7 +9,7 @@
 - a rotating impeller in still water (cases/rotating_paddle_2d.toml at s0 = 0.02 m) feels a
   torque opposing its rotation: mean over 0.5-1.0 s < 0 for omega = +2 rad/s and > 0 for
   omega = -2 rad/s, each by more than 5 standard errors of the mean (measured at 0.5-1.5 s:
-  -3.87 +- 0.10 and +3.51 +- 0.14 N m/m).
+  -3.87 +- 0.10 and +3.51 +- 0.14 N m/m; at 0.5-1.0 s: -3.73 +- 0.16 and +3.65 +- 0.22).
 """
 
 import copy
