@@ -1,12 +1,14 @@
 """Generate the wall meshes of the shipped cases (small binary STL files, metres).
 
-    python boundaries/make_meshes.py        # rewrites funnel.stl, impeller.stl, obstacle.stl here
+    python boundaries/make_meshes.py        # rewrites funnel.stl, paddle.stl, obstacle.stl here
 
 - funnel.stl    open surface of revolution about the z axis (open top and bottom): a cone
                 from r = 0.15 m at z = 0.35 m down to r = 0.03 m at z = 0.20 m, then a spout
                 of r = 0.03 m down to z = 0.10 m. Used with fluid_side = "both".
-- impeller.stl  closed prism: a four-bladed cross (blade 0.30 m tip to tip, 0.03 m wide)
-                extruded from z = -0.05 to 0.05 m; 2D cases cut it at z = 0.
+- paddle.stl    closed flat blade 0.30 x 0.03 m (x, y), from z = -0.05 to 0.05 m, centred at the
+                origin; 2D cases cut it at z = 0. (A convex blade: in the concave roots of a
+                multi-bladed impeller one distance field gives one averaged contact, and the
+                fluid trapped there gets squeezed; see the README's limitations.)
 - obstacle.stl  closed cube of edge 0.1 m centred at the origin (placed and turned by the
                 case's rotate/translate).
 """
@@ -22,9 +24,9 @@ HERE = Path(__file__).resolve().parent
 FUNNEL_PROFILE = [(0.15, 0.35), (0.03, 0.20), (0.03, 0.10)]  # (r, z) [m]
 FUNNEL_SECTIONS = 48  # around the axis
 FUNNEL_RINGS_PER_SEGMENT = (6, 3)  # subdivisions of the cone and the spout
-IMPELLER_SPAN = 0.30  # [m] tip to tip
-IMPELLER_WIDTH = 0.03  # [m]
-IMPELLER_HEIGHT = 0.10  # [m] extrusion along z
+PADDLE_SPAN = 0.30  # [m] tip to tip
+PADDLE_WIDTH = 0.03  # [m]
+PADDLE_HEIGHT = 0.10  # [m] along z
 OBSTACLE_EDGE = 0.10  # [m]
 
 
@@ -46,23 +48,8 @@ def funnel() -> trimesh.Trimesh:
     return trimesh.Trimesh(verts, np.array(faces), process=False)
 
 
-def impeller() -> trimesh.Trimesh:
-    """A cross outline (star-shaped about the origin, so a fan triangulates its caps)."""
-    s, w = IMPELLER_SPAN / 2, IMPELLER_WIDTH / 2
-    outline = np.array([[s, -w], [s, w], [w, w], [w, s], [-w, s], [-w, w], [-s, w], [-s, -w],
-                        [-w, -w], [-w, -s], [w, -s], [w, -w]])
-    n = len(outline)
-    h = IMPELLER_HEIGHT / 2
-    verts = np.vstack([np.c_[outline, np.full(n, -h)], np.c_[outline, np.full(n, h)], [[0, 0, -h], [0, 0, h]]])
-    bottom, top = 2 * n, 2 * n + 1
-    faces = []
-    for i in range(n):
-        j = (i + 1) % n
-        faces += [[i, j, j + n], [i, j + n, i + n]]  # sides (outline counter-clockwise: outward)
-        faces += [[bottom, j, i], [top, i + n, j + n]]  # caps
-    mesh = trimesh.Trimesh(verts, np.array(faces), process=True)
-    assert mesh.is_watertight and mesh.volume > 0
-    return mesh
+def paddle() -> trimesh.Trimesh:
+    return trimesh.creation.box(extents=[PADDLE_SPAN, PADDLE_WIDTH, PADDLE_HEIGHT])
 
 
 def obstacle() -> trimesh.Trimesh:
@@ -70,7 +57,7 @@ def obstacle() -> trimesh.Trimesh:
 
 
 def main() -> None:
-    for name, mesh in (("funnel", funnel()), ("impeller", impeller()), ("obstacle", obstacle())):
+    for name, mesh in (("funnel", funnel()), ("paddle", paddle()), ("obstacle", obstacle())):
         path = HERE / f"{name}.stl"
         mesh.export(path)
         print(f"{path.name}: {len(mesh.faces)} triangles, watertight {mesh.is_watertight}")

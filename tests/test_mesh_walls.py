@@ -10,8 +10,8 @@
   0.2 m, fluid inside) holds the lattice points at least s0/2 inside it: every point surely
   that far inside (radius < r_inscribed - s0/2 - V/2, V/2 the field's distance error) is
   kept, none that is surely not (radius > r_vertices - s0/2 + V/2).
-- 2D: the impeller mesh cut at z = 0 is the cross of boundaries/make_meshes.py: no element is
-  seeded inside it and the closest element is s0/2 from it (1e-6 m).
+- 2D: the paddle mesh cut at z = 0 is the 0.30 x 0.03 m blade of boundaries/make_meshes.py:
+  no element is seeded inside it and the closest element is s0/2 from it (1e-6 m).
 """
 
 import copy
@@ -117,15 +117,12 @@ def test_fill_inside_a_container_mesh(tmp_path):
     assert sure_in <= len(x) <= maybe, (sure_in, len(x), maybe)
 
 
-def test_2d_section_of_the_impeller_mesh_is_kept_clear():
+def test_2d_section_of_the_paddle_mesh_is_kept_clear():
     sim = Simulation.from_file(ROOT / "cases/rotating_paddle_2d.toml", overrides=["method.element_size=0.02"],
                                arch="cpu")
     x = sim.positions() - np.array([0.5, 0.25])
     half_span, half_width = 0.15, 0.015
-    # distance to the cross = min over its two bars (boxes), negative inside
-    def box_sd(p, hx, hy):
-        q = np.abs(p) - np.array([hx, hy])
-        return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(np.max(q, axis=1), 0.0)
-    d = np.minimum(box_sd(x, half_span, half_width), box_sd(x, half_width, half_span))
+    q = np.abs(x) - np.array([half_span, half_width])  # signed distance to the blade (a box)
+    d = np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(np.max(q, axis=1), 0.0)
     assert d.min() >= 0.5 * sim.element_size - 1e-6
     assert d.min() < 0.5 * sim.element_size + 0.5 * sim.element_size  # the first layer is s0/2 away

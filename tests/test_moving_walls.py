@@ -6,10 +6,10 @@
 - an element resting on a plate that moves up at 0.1 m/s is carried with it: after 0.4 s it
   has risen with the plate within 2 % of the plate's travel, at the plate's speed within 5 %
   (free slip: only the normal motion carries; the tangential laws are issue 4's);
-- a rotating impeller in still water (cases/rotating_paddle_2d.toml at s0 = 0.02 m) feels a
+- a rotating paddle in still water (cases/rotating_paddle_2d.toml at s0 = 0.02 m) feels a
   torque opposing its rotation: mean over 0.5-1.0 s < 0 for omega = +2 rad/s and > 0 for
-  omega = -2 rad/s, each by more than 5 standard errors of the mean (measured at 0.5-1.5 s:
-  -3.87 +- 0.10 and +3.51 +- 0.14 N m/m; at 0.5-1.0 s: -3.73 +- 0.16 and +3.65 +- 0.22).
+  omega = -2 rad/s, each by more than 5 standard errors of the mean (measured: -3.86 +- 0.04
+  and +3.67 +- 0.03 N m/m).
 """
 
 import copy
@@ -120,19 +120,19 @@ def paddle_torques():
     for omega in (2.0, -2.0):
         sim = Simulation.from_file(ROOT / "cases/rotating_paddle_2d.toml",
                                    overrides=["method.element_size=0.02",
-                                              f"walls.impeller.motion.angular_velocity={omega}"], arch="cpu")
+                                              f"walls.paddle.motion.angular_velocity={omega}"], arch="cpu")
         tz = []
         while sim.time < 1.0:
             sim.step()
             if sim.time > 0.5:
-                tz.append(sim.wall_torques()["impeller"][2])
+                tz.append(sim.wall_torques()["paddle"][2])
         out[omega] = np.array(tz)
     return out
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("omega", [2.0, -2.0])
-def test_rotating_impeller_torque_opposes_rotation(paddle_torques, omega):
+def test_rotating_paddle_torque_opposes_rotation(paddle_torques, omega):
     tz = paddle_torques[omega]
     mean, se = tz.mean(), tz.std() / np.sqrt(len(tz))
     assert np.sign(mean) == -np.sign(omega)
