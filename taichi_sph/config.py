@@ -329,6 +329,9 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
         if w.motion is not None:
             from .walls.motion import Motion
 
+            if w.shape == "plane":
+                # its field covers the domain only: a plane sliding along itself would leave it
+                chk.fail(where + " motion", "no motion on a plane (model a moving plate as a box)", show_got=False)
             changes["motion"] = Motion.from_config(w.motion, dim, base_dir, chk.source, w.name)
         walls = walls[:i] + (_replace(w, fluid_side=side, voxel_size=w.voxel_size or 0.5 * s0, **changes),) \
             + walls[i + 1:]

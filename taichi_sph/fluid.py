@@ -32,7 +32,6 @@ PLANE_TABLE_SIZE = 128  # intervals of the W_plane(d) table on [0, R]
 CORRECTION_RAMP = 0.5  # [s0] the wall pressure correction blends in over this width beyond h_n,
                        # so the wall force stays continuous (tuned: 0.5 and 1.0 are both stable,
                        # 0.5 gives the smaller near-wall error in the hydrostatic tank)
-CUT_TOLERANCE = 1.0 + 1e-3  # (d_i + d_j)^2 <= r^2 (1 + 1e-3): float32 slack for a pair straight across
 ETA2_FACTOR = 0.01  # eta^2 = 0.01 h^2, Monaghan (1992) / Morris et al. (1997)
 COINCIDENT_FACTOR = 1e-6  # pairs closer than this times h are skipped
 CONTACT_DENSITY_MARGIN = 1.05  # K of the time-step limit taken at 1.05 rho0
@@ -178,7 +177,7 @@ class FluidModel:
         st = self.state
         xij = xij_end - self.half_dt[None] * (st.v[i] - st.v[j])
         r2 = xij.norm_sqr()
-        if r2 > self.r_min2 and r2 < self.grid.radius2 and not self.crosses_wall(i, j, xij_end.norm_sqr()):
+        if r2 > self.r_min2 and r2 < self.grid.radius2 and not self.crosses_wall(i, j, xij_end):
             f = self.kernel.grad_factor(ti.sqrt(r2))  # grad_i W_ij = f x_ij
             rho_i = self.rho_half[i]
             rho_j = self.rho_half[j]
@@ -203,20 +202,22 @@ class FluidModel:
         self.cut_n[i] = nb
 
     @ti.func
-    def crosses_wall(self, i, j, r2):
-        """Whether the segment i-j may cross a cutting wall: i and j see it from opposite
-        sides (normals opposed) and are no farther apart than their distances to it add up
-        to (a crossing needs d_i + d_j <= r)."""
+    def crosses_wall(self, i, j, xij):
+        """Whether the segment i-j (x_ij = x_i - x_j) crosses a cutting wall: i and j see
+        it from opposite sides (normals opposed) and each lies behind the other's tangent
+        plane of the wall, (x_j - p_i) . n_i < 0 with p_i = x_i - d_i n_i, and the same
+        for j; two elements on opposite faces of a channel are in front of both."""
         cross = False
         if ti.static(self.cutting):
-            dsum = self.cut_d[i] + self.cut_d[j]
-            if self.cut_n[i].dot(self.cut_n[j]) < 0.0 and dsum * dsum <= r2 * CUT_TOLERANCE:
+            ni = self.cut_n[i]
+            nj = self.cut_n[j]
+            if ni.dot(nj) < 0.0 and self.cut_d[i] - xij.dot(ni) < 0.0 and self.cut_d[j] + xij.dot(nj) < 0.0:
                 cross = True
         return cross
 
     @ti.func
     def _force_pair(self, i, j, xij, r2, acc: ti.template()):
-        if r2 > self.r_min2 and not self.crosses_wall(i, j, r2):
+        if r2 > self.r_min2 and not self.crosses_wall(i, j, xij):
             st = self.state
             f = self.kernel.grad_factor(ti.sqrt(r2))  # grad_i W_ij = f x_ij
             vij = st.v[i] - st.v[j]

@@ -148,9 +148,9 @@ SECTIONS = (
             "f_t: the tangential force acts while d < f_t s0 (no effect with free slip)."),
         Key("voxel_size", "pos_float", None, "m", "Voxel size of the wall's distance grid; default s0/2."),
         Key("cut_interactions", "bool", False, "-",
-            "Drop element-element interactions across this wall (pairs on opposite sides of it, closer to each "
-            "other than the sum of their distances to it allows), so that a thin wall separates the fluid on its "
-            "two sides. Off by default: as in the source model, elements interact through a wall."),
+            "Drop element-element interactions across this wall (pairs on opposite sides of it, each behind the "
+            "other's tangent plane of the wall), so that a thin wall separates the fluid on its two sides. Off by "
+            "default: as in the source model, elements interact through a wall."),
         Key("motion", "motion", None, "-", "Prescribed rigid motion, a `[walls.motion]` table (below); "
                                             "default: the wall stands still."),
     ), array=True, required=False),

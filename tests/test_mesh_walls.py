@@ -126,3 +126,21 @@ def test_2d_section_of_the_paddle_mesh_is_kept_clear():
     d = np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(np.max(q, axis=1), 0.0)
     assert d.min() >= 0.5 * sim.element_size - 1e-6
     assert d.min() < 0.5 * sim.element_size + 0.5 * sim.element_size  # the first layer is s0/2 away
+
+
+def test_open_mesh_without_fluid_side_warns(tmp_path):
+    """A mesh that is not watertight becomes an open surface by default, and the user is told."""
+    plate = trimesh.Trimesh([[0.1, 0.1, -0.1], [0.4, 0.1, -0.1], [0.4, 0.1, 0.1], [0.1, 0.1, 0.1]],
+                            [[0, 1, 2], [0, 2, 3]])
+    plate.export(tmp_path / "plate.stl")
+    raw = {
+        "case": {"name": "plate", "dimension": 2, "end_time": 0.01, "output_interval": 0.01},
+        "domain": {"min": [-0.05, -0.05], "max": [0.45, 0.45]},
+        "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 20.0, "gravity": [0.0, -9.81]},
+        "method": {"element_size": S0},
+        "fluid_blocks": [{"min": [0.0, 0.2], "max": [0.4, 0.3]}],
+        "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [0.4, 0.4]},
+                  {"name": "plate", "shape": "mesh", "file": "plate.stl"}],
+    }
+    sim = Simulation.from_dict(raw, base_dir=tmp_path, arch="cpu")
+    assert any("not watertight" in w and "plate.stl" in w and "fluid on both sides" in w for w in sim.warnings)

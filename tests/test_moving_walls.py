@@ -137,3 +137,24 @@ def test_rotating_paddle_torque_opposes_rotation(paddle_torques, omega):
     mean, se = tz.mean(), tz.std() / np.sqrt(len(tz))
     assert np.sign(mean) == -np.sign(omega)
     assert abs(mean) > 5 * se, (mean, se)
+
+
+def test_seeding_uses_the_pose_at_t0():
+    """An oscillation with phase 90 deg starts displaced by its amplitude: the fluid is seeded
+    around the wall where it is at t = 0, not where the geometry is written."""
+    raw = copy.deepcopy(TINY_CASE)
+    raw["probes"] = []
+    raw["fluid_blocks"] = [{"min": [0.0, 0.0], "max": [0.4, 0.2]}]
+    raw["walls"] = [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [0.4, 0.4]},
+                    {"name": "block", "shape": "box", "min": [0.1, 0.0], "max": [0.2, 0.1], "fluid_side": "outside",
+                     "motion": {"type": "oscillation", "amplitude": 0.1, "frequency": 1.0, "direction": [1.0, 0.0],
+                                "phase": 90.0}}]
+    sim = Simulation.from_dict(raw, arch="cpu")
+    x = sim.positions()
+    s0 = sim.element_size
+    eps = 1e-6  # a lattice point exactly s0/2 from the block is kept
+    inside_posed = np.all((x > [0.2 - 0.5 * s0 + eps, -1.0]) & (x < [0.3 + 0.5 * s0 - eps, 0.1 + 0.5 * s0 - eps]),
+                          axis=1)
+    assert int(inside_posed.sum()) == 0  # nothing within s0/2 of the block where it is at t = 0
+    in_written_place = np.all((x > [0.1, 0.0]) & (x < [0.2, 0.1]), axis=1)
+    assert int(in_written_place.sum()) > 0  # where the geometry is written there is fluid

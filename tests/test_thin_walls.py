@@ -61,3 +61,23 @@ def test_no_element_crosses_the_thin_wall(run):
     _, sim, n_right = run
     assert int(np.sum(sim.positions()[:, 0] > WALL_X)) == n_right
     assert sim.n_lost == 0
+
+
+def test_elements_across_a_channel_between_cutting_walls_still_interact():
+    """Two cutting walls 3 s0 apart with fluid between them: elements near opposite walls face
+    each other (each is in front of the other's wall), so no pair is cut and the first
+    accelerations equal those with cut_interactions off (1e-6 relative, float32)."""
+    acc = {}
+    for cut in (False, True):
+        raw = copy.deepcopy(TINY_CASE)
+        raw["probes"] = []
+        raw["fluid"]["gravity"] = [0.0, -9.81]
+        raw["fluid_blocks"] = [{"min": [0.0, 0.1], "max": [0.4, 0.16]}]  # 3 layers between the walls
+        raw["walls"] = [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [0.4, 0.4]}] + [
+            {"name": f"w{k}", "shape": "polyline", "points": [[-0.1, y], [0.5, y]], "cut_interactions": cut}
+            for k, y in enumerate((0.1, 0.16))]
+        sim = Simulation.from_dict(raw, arch="cpu")
+        sim.step()
+        order = np.lexsort(sim.positions().T)
+        acc[cut] = sim.accelerations()[order]
+    np.testing.assert_allclose(acc[True], acc[False], rtol=1e-6, atol=1e-6 * np.abs(acc[False]).max())

@@ -437,3 +437,12 @@ def test_schema_markdown_marks_shape_keys_and_defaults():
     assert "list of 3 numbers" in row["rotate"] and "list of 3 numbers" in row["translate"]
     assert "`false`" in row["cut_interactions"]
     assert "table" in row["motion"]
+
+
+def test_a_moving_plane_is_refused():
+    """A plane's field covers the domain only: sliding along itself it would leave it."""
+    raw = _with_wall(TINY_CASE, {"name": "p", "shape": "plane", "point": [0.0, 0.1], "normal": [0.0, 1.0],
+                                 "motion": {"type": "translation", "velocity": [0.1, 0.0]}})
+    with pytest.raises(CaseError, match=r"^walls_case\.toml: \[\[walls\]\] #2 \('p'\) motion: expected no motion "
+                                        r"on a plane"):
+        validate(raw, SRC, BOUNDARIES)

@@ -71,21 +71,36 @@ class Wall:
     def moving(self) -> bool:
         return self.config.motion is not None
 
+    def to_wall_frame(self, pts) -> np.ndarray:
+        """World points at t = 0 into the wall's own frame (its pose at t = 0 may differ
+        from the geometry as written: an oscillation's phase, a table's first row)."""
+        if self.config.motion is None:
+            return np.asarray(pts, float)
+        rot, trans = self.config.motion.pose(0.0)
+        return (np.asarray(pts, float) - trans) @ rot
+
     def fluid_distance(self, pts) -> np.ndarray:
-        """Fluid-side distance [m] to the nearest of the wall's surfaces (for seeding).
+        """Fluid-side distance [m] of world points at t = 0 to the nearest of the wall's
+        surfaces (for seeding).
 
         A tank split into faces is measured as the whole box (a point beyond one face
         but inside the others is outside the tank)."""
+        pts = self.to_wall_frame(pts)
         if self.config.shape == "box" and self.side == "inside":
             return -geo.Box(self.config.min, self.config.max).closest(pts)[1]
         return np.min([s.fluid_distance(pts) for s in self.surfaces], axis=0)
 
     def bounds(self):
-        """(lo, hi) of the wall's surfaces, or None for a plane."""
+        """(lo, hi) of the wall's surfaces at t = 0 in the world, or None for a plane."""
         bs = [s.shape.bounds() for s in self.surfaces]
         if any(b is None for b in bs):
             return None
-        return np.min([b[0] for b in bs], axis=0), np.max([b[1] for b in bs], axis=0)
+        lo, hi = np.min([b[0] for b in bs], axis=0), np.max([b[1] for b in bs], axis=0)
+        if self.config.motion is not None:  # the box around the posed corners
+            rot, trans = self.config.motion.pose(0.0)
+            corners = np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(len(lo), -1).T @ rot.T + trans
+            lo, hi = corners.min(axis=0), corners.max(axis=0)
+        return lo, hi
 
 
 class WallInputError(ValueError):
@@ -105,8 +120,16 @@ def _mesh_wall(cfg, k, dim, warnings):
     try:
         tm = load_mesh(w.file, w.scale, w.rotate, w.translate)
         side = w.fluid_side or ("outside" if is_watertight(tm) else "both")
+        if w.fluid_side is None and side == "both":
+            warnings.append(f"{where} file: {w.file} is not watertight, so the wall is an open surface with fluid "
+                            f"on both sides; set fluid_side = \"outside\" or \"inside\" to have it repaired into "
+                            f"a solid (or refused)")
         tm, notes = prepare(tm, w.file, want_closed=side != "both")
         warnings.extend(f"{where} file: {n}" for n in notes)
+        if side != "both" and tm.body_count > 1:
+            warnings.append(f"{where} file: {w.file} has {tm.body_count} separate closed bodies; where bodies "
+                            f"overlap, the overlap counts as outside the solid (the sign is the parity of "
+                            f"crossings): merge overlapping parts into one solid")
         if dim == 3:
             mesh = geo.TriangleMesh(np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64), side != "both")
             return side, [mesh], mesh, []

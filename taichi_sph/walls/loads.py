@@ -13,6 +13,8 @@ import numpy as np
 
 CANDIDATE_FACES = 16  # nearest centroids checked exactly for the closest triangle
 CHUNK = 4096  # contacts per block in the brute-force 2D search
+LARGE_FACTOR = 4.0  # a triangle over 4x the median size is tested against every contact
+MAX_LARGE = 256  # at most this many such triangles (the largest); the rest are searched by ball
 
 
 def _nearest_segment(pts2, a, b):
@@ -27,29 +29,50 @@ def _nearest_segment(pts2, a, b):
 
 
 def _nearest_triangle(pts, vertices, faces):
+    """Index of the triangle nearest each point: the nearest centroids' triangles tested
+    exactly, then every triangle whose centroid ball could still hold a nearer point."""
     from scipy.spatial import cKDTree
     from trimesh.triangles import closest_point
 
     tri = vertices[faces]
     centroid = tri.mean(axis=1)
-    tree = cKDTree(centroid)
-    k = min(CANDIDATE_FACES, len(faces))
-    dk, cand = tree.query(pts, k=k)
-    dk = np.asarray(dk).reshape(len(pts), k)
-    cand = np.asarray(cand).reshape(len(pts), k)
-    d2 = np.empty(cand.shape)
-    for j in range(k):
-        q = closest_point(tri[cand[:, j]], pts)
-        d2[:, j] = np.sum((pts - q) ** 2, axis=1)
-    best = cand[np.arange(len(pts)), np.argmin(d2, axis=1)]
-    # a nearer triangle has its centroid within (best distance + its circumradius about
-    # the centroid): search that ball where the k candidates do not cover it
-    reach = np.max(np.linalg.norm(tri - centroid[:, None, :], axis=2))
-    best_d = np.sqrt(np.min(d2, axis=1))
-    for i in np.nonzero(dk[:, -1] < best_d + reach)[0] if k < len(faces) else []:
-        near = np.asarray(tree.query_ball_point(pts[i], best_d[i] + reach), np.int64)
-        q = closest_point(tri[near], np.repeat(pts[i][None], len(near), axis=0))
-        best[i] = near[np.argmin(np.sum((pts[i] - q) ** 2, axis=1))]
+    radius = np.max(np.linalg.norm(tri - centroid[:, None, :], axis=2), axis=1)  # per triangle
+    # large triangles (CAD meshes mix them with tiny ones) are tested against every point;
+    # the ball search below then only needs the small ones' radius
+    large = np.nonzero(radius > LARGE_FACTOR * np.median(radius))[0]
+    if len(large) > MAX_LARGE:
+        large = large[np.argsort(radius[large])[-MAX_LARGE:]]
+    small = np.setdiff1d(np.arange(len(faces)), large)
+    best = np.zeros(len(pts), np.int64)
+    best_d2 = np.full(len(pts), np.inf)
+
+    def consider(cands, which):  # cands (M,) triangle ids for the points `which`
+        q = closest_point(tri[cands], pts[which])
+        d2 = np.sum((pts[which] - q) ** 2, axis=1)
+        better = d2 < best_d2[which]
+        best[which[better]] = cands[better]
+        best_d2[which[better]] = d2[better]
+
+    every = np.arange(len(pts))
+    for t in large:
+        consider(np.full(len(pts), t), every)
+    if len(small):
+        tree = cKDTree(centroid[small])
+        k = min(CANDIDATE_FACES, len(small))
+        dk, cand = tree.query(pts, k=k)
+        dk = np.asarray(dk).reshape(len(pts), k)
+        cand = small[np.asarray(cand).reshape(len(pts), k)]
+        for j in range(k):
+            consider(cand[:, j], every)
+        # a nearer small triangle has its centroid within (best distance + its radius)
+        reach = np.max(radius[small])
+        for i in (np.nonzero(dk[:, -1] < np.sqrt(best_d2) + reach)[0] if k < len(small) else []):
+            near = small[np.asarray(tree.query_ball_point(pts[i], np.sqrt(best_d2[i]) + reach), np.int64)]
+            if len(near):
+                q = closest_point(tri[near], np.repeat(pts[i][None], len(near), axis=0))
+                d2 = np.sum((pts[i] - q) ** 2, axis=1)
+                if d2.min() < best_d2[i]:
+                    best[i], best_d2[i] = near[np.argmin(d2)], d2.min()
     return best
 
 

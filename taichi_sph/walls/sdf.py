@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -233,15 +234,15 @@ def _cache_key(mesh_hash: str, lo, voxel, n, band) -> str:
 
 def _write_cache(path: Path, grid: VoxelGrid) -> None:
     """Write atomically; a cache that cannot be written only costs time next run."""
+    tmp = path.with_name(path.name + f".{os.getpid()}.{threading.get_ident()}.tmp.npz")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
         np.savez(tmp, origin=grid.origin, voxel=grid.voxel, shape=np.array(grid.shape), bricks=np.array(grid.bricks),
                  slot=grid.slot, phi=grid.phi.astype(np.float32), offset=grid.offset.astype(np.float32),
                  key=grid.meta.get("key", ""))
         os.replace(tmp, path)
     except OSError:
-        pass
+        tmp.unlink(missing_ok=True)
 
 
 def _read_cache(path: Path) -> VoxelGrid | None:
