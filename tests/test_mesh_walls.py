@@ -3,7 +3,7 @@
 - 3D dam break against a closed obstacle mesh (boundaries/obstacle.stl, a 0.1 m cube scaled
   to 0.15 m and turned 30 deg about z): at every check (each 0.05 s to 0.5 s) the number of
   elements inside the cube is zero; the surge reaches it (contacts > 0).
-- cases/funnel_3d.toml (open funnel, fluid_side 'both') to 0.4 s: zero elements on the outer
+- cases/funnel_3d.toml (open funnel, fluid_side 'both'; sound speed 40 m/s) to 0.4 s: zero elements on the outer
   side of the funnel wall between its spout and its rim at every check (each 0.05 s), while
   water drains through the spout (elements below it at the end) and none is lost.
 - Filling: a fluid block `inside_wall` of a closed container mesh (an icosphere of radius
@@ -74,7 +74,10 @@ def funnel_radius(z):
 
 @pytest.mark.slow
 def test_funnel_keeps_the_water_inside():
-    sim = Simulation.from_file(ROOT / "cases/funnel_3d.toml", overrides=["case.end_time=0.4"], arch="cpu")
+    # half the shipped sound speed halves the cost; this test counts crossings of the wall,
+    # which the contact prevents at either speed (the density accuracy is not tested here)
+    sim = Simulation.from_file(ROOT / "cases/funnel_3d.toml", overrides=["case.end_time=0.4", "fluid.sound_speed=40"],
+                               arch="cpu")
     s0 = sim.element_size
     for t in np.arange(0.05, 0.401, 0.05):
         sim.run(t)

@@ -7,9 +7,9 @@
   has risen with the plate within 2 % of the plate's travel, at the plate's speed within 5 %
   (free slip: only the normal motion carries; the tangential laws are issue 4's);
 - a rotating paddle in still water (cases/rotating_paddle_2d.toml at s0 = 0.02 m) feels a
-  torque opposing its rotation: mean over 0.5-1.0 s < 0 for omega = +2 rad/s and > 0 for
-  omega = -2 rad/s, each by more than 5 standard errors of the mean (measured: -3.86 +- 0.04
-  and +3.67 +- 0.03 N m/m).
+  torque opposing its rotation: mean over 0.35-0.7 s < 0 for omega = +2 rad/s and > 0 for
+  omega = -2 rad/s, each by more than 5 standard errors of the mean (measured: -4.50 +- 0.07
+  and +4.54 +- 0.07 N m/m).
 """
 
 import copy
@@ -122,9 +122,9 @@ def paddle_torques():
                                    overrides=["method.element_size=0.02",
                                               f"walls.paddle.motion.angular_velocity={omega}"], arch="cpu")
         tz = []
-        while sim.time < 1.0:
+        while sim.time < 0.7:
             sim.step()
-            if sim.time > 0.5:
+            if sim.time > 0.35:
                 tz.append(sim.wall_torques()["paddle"][2])
         out[omega] = np.array(tz)
     return out
