@@ -61,6 +61,28 @@ def _data_array(name: str, a: np.ndarray) -> str:
             f'format="binary">{payload}</DataArray>')
 
 
+def _write_polydata(path, points: np.ndarray, counts: dict, cells: str, data: str) -> None:
+    """One-piece VTK XML PolyData: padded points, the cell blocks (`cells`, already XML),
+    their counts {"Verts"|"Lines"|"Polys": n} and the data block; written atomically."""
+    n = {k: counts.get(k, 0) for k in ("Verts", "Lines", "Polys")}
+    xml = (
+        '<?xml version="1.0"?>\n'
+        '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt32">\n'
+        '<PolyData>\n'
+        f'<Piece NumberOfPoints="{len(points)}" NumberOfVerts="{n["Verts"]}" NumberOfLines="{n["Lines"]}" '
+        f'NumberOfStrips="0" NumberOfPolys="{n["Polys"]}">\n'
+        f'<Points>{_data_array("Points", points)}</Points>\n{cells}\n{data}\n'
+        '</Piece>\n</PolyData>\n</VTKFile>\n'
+    )
+    atomic_write(Path(path), xml.encode("ascii"))
+
+
+def _cell_block(tag: str, connectivity: np.ndarray, offsets: np.ndarray, n_points: int) -> str:
+    index = np.int32 if n_points * 3 < 2 ** 31 else np.int64
+    return (f"<{tag}>{_data_array('connectivity', connectivity.astype(index))}"
+            f"{_data_array('offsets', offsets.astype(index))}</{tag}>")
+
+
 def write_vtp(path, points: np.ndarray, point_data: dict) -> None:
     """Write points with one vertex cell each as VTK XML PolyData (base64 binary).
 
@@ -70,21 +92,9 @@ def write_vtp(path, points: np.ndarray, point_data: dict) -> None:
     """
     points = _pad3(np.asarray(points))
     n = len(points)
-    index = np.int32 if n < 2 ** 31 else np.int64
     arrays = "".join(_data_array(name, _pad3(np.asarray(a))) for name, a in point_data.items())
-    xml = (
-        '<?xml version="1.0"?>\n'
-        '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt32">\n'
-        '<PolyData>\n'
-        f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" '
-        'NumberOfPolys="0">\n'
-        f'<Points>{_data_array("Points", points)}</Points>\n'
-        f'<Verts>{_data_array("connectivity", np.arange(n, dtype=index))}'
-        f'{_data_array("offsets", np.arange(1, n + 1, dtype=index))}</Verts>\n'
-        f'<PointData>{arrays}</PointData>\n'
-        '</Piece>\n</PolyData>\n</VTKFile>\n'
-    )
-    atomic_write(Path(path), xml.encode("ascii"))
+    verts = _cell_block("Verts", np.arange(n), np.arange(1, n + 1), n)
+    _write_polydata(path, points, {"Verts": n}, verts, f"<PointData>{arrays}</PointData>")
 
 
 def write_surface_vtp(path, points: np.ndarray, cells: np.ndarray, cell_data: dict) -> None:
@@ -92,24 +102,11 @@ def write_surface_vtp(path, points: np.ndarray, cells: np.ndarray, cell_data: di
     (cells (F, 2), a 2D outline), with per-cell arrays {name: (F,) or (F, 2|3)}."""
     points = _pad3(np.asarray(points, float))
     cells = np.asarray(cells)
-    n, m, k = len(points), len(cells), cells.shape[1]
-    index = np.int32 if n * 3 < 2 ** 31 else np.int64
-    conn = _data_array("connectivity", cells.astype(index).ravel())
-    offs = _data_array("offsets", (k * np.arange(1, m + 1)).astype(index))
-    block = f"<Polys>{conn}{offs}</Polys>" if k == 3 else f"<Lines>{conn}{offs}</Lines>"
-    n_polys, n_lines = (m, 0) if k == 3 else (0, m)
+    m, k = cells.shape
+    tag = "Polys" if k == 3 else "Lines"
+    block = _cell_block(tag, cells.ravel(), k * np.arange(1, m + 1), len(points))
     arrays = "".join(_data_array(name, _pad3(np.asarray(a))) for name, a in cell_data.items())
-    xml = (
-        '<?xml version="1.0"?>\n'
-        '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt32">\n'
-        '<PolyData>\n'
-        f'<Piece NumberOfPoints="{n}" NumberOfVerts="0" NumberOfLines="{n_lines}" NumberOfStrips="0" '
-        f'NumberOfPolys="{n_polys}">\n'
-        f'<Points>{_data_array("Points", points)}</Points>\n{block}\n'
-        f'<CellData>{arrays}</CellData>\n'
-        '</Piece>\n</PolyData>\n</VTKFile>\n'
-    )
-    atomic_write(Path(path), xml.encode("ascii"))
+    _write_polydata(path, points, {tag: m}, block, f"<CellData>{arrays}</CellData>")
 
 
 def write_pvd(path, entries: list) -> None:
