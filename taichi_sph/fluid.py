@@ -13,8 +13,12 @@ drift, then the forces at its end (see :mod:`taichi_sph.integrator`).
   v_ij / (rho_i rho_j (r^2 + eta^2))``
 - artificial viscosity (Monaghan 1992): ``-sum_j m Pi_ij grad_i W_ij``, ``Pi_ij = -alpha c
   mu_ij / rho_bar``, ``mu_ij = h v_ij . x_ij / (r^2 + eta^2)`` for approaching pairs
-- walls: eq. (2-49)/(2-50), see :mod:`taichi_sph.walls.contact`; optionally the pressure
-  push of the neighbours a wall cuts off (``method.wall_pressure_correction``)
+- walls: eq. (2-49)/(2-50), see :mod:`taichi_sph.walls.contact`, with v_n relative to the
+  wall's velocity at the contact point (moving walls); each element samples only the wall
+  surfaces whose grid overlaps its neighbour cell (``surface_mask``); optionally the
+  pressure push of the neighbours a wall cuts off (``method.wall_pressure_correction``);
+  reactions: force, torque about the wall's reference point, contact count
+- thin walls: pairs across a wall with ``cut_interactions`` are skipped in both loops
 
 ``eta^2 = 0.01 h^2`` (named ``ETA2_FACTOR``) keeps the 1/r^2 terms finite; a pair closer
 than ``COINCIDENT_FACTOR * h`` is skipped (two elements on one point have no direction).
@@ -26,7 +30,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from .walls.contact import normal_force, stiffness
+from .walls.contact import normal_force, stiffness, stiffness_func
 
 PLANE_TABLE_SIZE = 128  # intervals of the W_plane(d) table on [0, R]
 CORRECTION_RAMP = 0.5  # [s0] the wall pressure correction blends in over this width beyond h_n,
@@ -265,7 +269,7 @@ class FluidModel:
         f = ti.Vector.zero(float, self.dim)
         touching = 0
         if hit and d < self.wall_hn[w]:
-            k = self.wall_fk[w] * st.rho[i] * self.c[None] ** 2 * self.s0 ** (self.dim - 2)
+            k = stiffness_func(self.wall_fk[w], st.rho[i], self.c[None], self.s0, self.dim)  # (2-50)
             v_rel = v_i - self.walls.velocity_at(w, st.x[i] - d * n)
             f = normal_force(d, n, v_rel, self.mass, k, self.wall_fd[w], self.wall_hn[w])
             touching = 1

@@ -17,9 +17,12 @@ host (info, tests); the ``ti.func`` is what the solver runs.
 
 import taichi as ti
 
-def stiffness(stiffness_factor: float, density: float, sound_speed: float, element_size: float, dim: int) -> float:
+def stiffness(stiffness_factor, density, sound_speed, element_size, dim):
     """K of eq. (2-50) [N/m (3D), N/m per m (2D)]."""
     return stiffness_factor * density * sound_speed ** 2 * element_size ** (dim - 2)
+
+
+stiffness_func = ti.func(stiffness)  # the same formula inside kernels
 
 
 @ti.func
