@@ -2,7 +2,9 @@
 
 The first layer sits s0/2 inside each block face, so a block that touches a wall starts
 with its elements s0/2 from it (WALLS.md: in contact equilibrium with f_n = 0.5).
-Lattice points closer than s0/2 to a wall, or on a wall's solid side, are dropped.
+Lattice points closer than s0/2 to a wall, or on a wall's solid side, are dropped (walls
+are measured where they are at t = 0); a block with ``inside_wall`` fills that closed wall
+from its bounds (cut to the domain, and to min/max when given).
 With ``hydrostatic = true`` the density follows the hydrostatic pressure of a column
 whose free surface is the top of the block (along gravity), inverted through the EOS.
 """
@@ -37,6 +39,18 @@ def density_from_pressure(p, rho0, c, eos, gamma):
     return rho0 + p / (c * c)
 
 
+def block_box(cfg, block, walls):
+    """The lattice box of a fluid block: min/max, or the inside wall's bounds cut to the domain."""
+    if block.min is not None:
+        return np.asarray(block.min, float), np.asarray(block.max, float)
+    wall = next(w for w in walls if w.name == block.inside_wall)
+    b = wall.bounds()
+    lo, hi = np.asarray(cfg.domain.min, float), np.asarray(cfg.domain.max, float)
+    if b is None:
+        return lo, hi
+    return np.maximum(b[0], lo), np.minimum(b[1], hi)
+
+
 def seed(config, walls, warnings: list | None = None):
     """(positions, velocities, densities) as float64 arrays; `walls` are the built
     walls (:class:`taichi_sph.walls.build.Wall`), which answer ``fluid_distance``.
@@ -50,11 +64,9 @@ def seed(config, walls, warnings: list | None = None):
     g = np.asarray(fl.gravity, float)
     gnorm = np.linalg.norm(g)
     xs, vs, rs = [], [], []
-    from .simulation import _block_box
-
     for k, block in enumerate(config.fluid_blocks):
         where = f"{config.source}: [[fluid_blocks]] #{k + 1}"
-        lo, hi = _block_box(config, block, walls)
+        lo, hi = block_box(config, block, walls)
         if block.inside_wall is not None and np.any(hi - lo < s0 * (1 - WHOLE_TOLERANCE)):
             raise CaseError(f"{where} inside_wall: expected a wall whose inside within the domain is at least "
                             f"one element_size ({s0:g} m) wide on every axis")

@@ -24,7 +24,7 @@ from .integrator import NO_PARTICLES, Stepper
 from .kernels import SmoothingKernel
 from .neighbors import CellGrid
 from .probes import ProbeSet
-from .seeding import lattice_counts, seed
+from .seeding import block_box, lattice_counts, seed
 from .state import ParticleState
 from .walls.build import WallInputError, grid_nodes, outline, prepare_walls, voxelise_walls
 from .walls.field import WallSet
@@ -78,7 +78,6 @@ class Simulation:
         real = backend.real_dtype()
         voxelise_walls(self.wall_geometry, reach, cache_dir=wall_cache)
         surfaces = [(sf, k) for k, wg in enumerate(self.wall_geometry) for sf in wg.surfaces]
-        self.voxel_grids = [sf.grid for sf, _ in surfaces]
         x0, v0, rho0 = seed(cfg, self.wall_geometry, self.warnings)
         self.n_initial = len(x0)
         self.state = ParticleState(dim, self.n_initial, real)
@@ -87,7 +86,7 @@ class Simulation:
                              cfg.domain.periodic, self.n_initial, stable=self.backend in ("x64", "arm64"))
         self.motions = [w.motion for w in cfg.walls]
         self._outlines = {}  # wall index -> (points, cells) for load maps, built on first use
-        self.walls = WallSet(dim, self.voxel_grids, [sf.side for sf, _ in surfaces], [k for _, k in surfaces],
+        self.walls = WallSet(dim, [sf.grid for sf, _ in surfaces], [sf.side for sf, _ in surfaces], [k for _, k in surfaces],
                              len(cfg.walls), real, moving=any(m is not None for m in self.motions))
         self.fluid = FluidModel(dim=dim, state=self.state, grid=self.grid, kernel=self.kernel,
                                 walls=self.walls, real=real, rho0=cfg.fluid.density, mass=self.mass,
@@ -387,24 +386,12 @@ def _memory_bytes() -> int:
         return 8 << 30
 
 
-def _block_box(cfg, block, walls):
-    """The lattice box of a fluid block: min/max, or the inside wall's bounds cut to the domain."""
-    if block.min is not None:
-        return np.asarray(block.min, float), np.asarray(block.max, float)
-    wall = next(w for w in walls if w.name == block.inside_wall)
-    b = wall.bounds()
-    lo, hi = np.asarray(cfg.domain.min, float), np.asarray(cfg.domain.max, float)
-    if b is None:
-        return lo, hi
-    return np.maximum(b[0], lo), np.minimum(b[1], hi)
-
-
 def _check_element_count(cfg, walls) -> None:
     """CaseError when the fluid blocks need more memory than the machine has."""
     s0 = cfg.method.element_size
     n = 0
     for b in cfg.fluid_blocks:
-        lo, hi = _block_box(cfg, b, walls)
+        lo, hi = block_box(cfg, b, walls)
         n += math.prod(lattice_counts(lo, np.maximum(hi, lo + s0), s0))
     need = n * HOST_BYTES_PER_ELEMENT
     if need > MEMORY_FRACTION * _memory_bytes():
