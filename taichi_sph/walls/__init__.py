@@ -1,9 +1,12 @@
 """Walls: geometry (host) -> voxelised distance grid -> Taichi sampling -> contact laws.
 
-- :mod:`.geometry` primitives with exact closest-point queries (numpy)
-- :mod:`.sdf`      voxelisation of a shape onto a node grid
-- :mod:`.field`    the grids in Taichi fields and their trilinear sampling
+- :mod:`.geometry` primitives and triangle meshes with exact closest-point queries (numpy)
+- :mod:`.mesh`     mesh files: reading, transforms, repair, the 2D section z = 0 (trimesh)
+- :mod:`.build`    a case's walls -> contact surfaces, their grid boxes, checks, voxelisation
+- :mod:`.sdf`      narrow-band node grids of primitives, and of meshes with the cache
+- :mod:`.mesh_sdf` the Taichi mesh voxeliser
+- :mod:`.field`    the grids in Taichi fields, trilinear sampling, wall poses
+- :mod:`.motion`   prescribed rigid motion of a wall
 - :mod:`.contact`  eqs. (2-49)/(2-50) of WALLS.md
+- :mod:`.loads`    contacts mapped onto a wall's faces (wall-load files)
 """
-
-from .geometry import make_shape  # noqa: F401

@@ -131,7 +131,7 @@ def _mesh_wall(cfg, k, dim, warnings):
                             f"overlap, the overlap counts as outside the solid (the sign is the parity of "
                             f"crossings): merge overlapping parts into one solid")
         if dim == 3:
-            mesh = geo.TriangleMesh(np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64), side != "both")
+            mesh = geo.TriangleMesh.from_trimesh(tm, closed=side != "both")
             return side, [mesh], mesh, []
         chains = slice_z0(tm, w.file)
     except MeshError as exc:
