@@ -17,6 +17,14 @@ TINY_CASE = {
 }
 TINY_PARTICLES = 5 * 10  # 0.1 x 0.2 m block at s0 = 0.02 m
 
+CASE_3D = {  # a 3D case for validation tests (no walls; tests add what they need)
+    "case": {"name": "c3", "dimension": 3, "end_time": 0.1, "output_interval": 0.05},
+    "domain": {"min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 20.0, "gravity": [0.0, 0.0, -9.81]},
+    "method": {"element_size": 0.05},
+    "fluid_blocks": [{"min": [0.0, 0.0, 0.0], "max": [0.2, 0.2, 0.2]}],
+}
+
 
 def write_case(path, raw) -> str:
     """Write a raw case dict as TOML; return the path as a string."""

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from conftest import TINY_CASE, write_case
+from conftest import CASE_3D, TINY_CASE, write_case
 from taichi_sph.config import CaseError, apply_overrides, load, validate
 from taichi_sph.schema import REQUIRED, SECTION_BY_NAME
 
@@ -19,15 +19,6 @@ def _case(**changes):
         sec, key = path.split("__")
         raw[sec][key] = value
     return raw
-
-
-CASE_3D = {
-    "case": {"name": "c3", "dimension": 3, "end_time": 0.1, "output_interval": 0.05},
-    "domain": {"min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0]},
-    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 20.0, "gravity": [0.0, 0.0, -9.81]},
-    "method": {"element_size": 0.05},
-    "fluid_blocks": [{"min": [0.0, 0.0, 0.0], "max": [0.2, 0.2, 0.2]}],
-}
 
 
 def _error(raw, source=SRC) -> str:

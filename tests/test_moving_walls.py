@@ -4,7 +4,8 @@
   the normal turned by the pose (exact up to float32: 1e-5 m, 1e-4);
 - the wall velocity lin + spin x of a rotation is omega x (x - c) (1e-5 m/s);
 - an element resting on a plate that moves up at 0.1 m/s is carried with it: after 0.4 s it
-  has risen with the plate within 2 % of the plate's travel, at the plate's speed within 5 %
+  has risen with the plate within 2 % of the plate's travel, at the plate's speed within 5 %,
+  and the plate carries its weight within 1 %
   (free slip: only the normal motion carries; the tangential laws are issue 4's);
 - a rotating paddle in still water (cases/rotating_paddle_2d.toml at s0 = 0.02 m) feels a
   torque opposing its rotation: mean over 0.35-0.7 s < 0 for omega = +2 rad/s and > 0 for
@@ -110,8 +111,9 @@ def test_element_resting_on_a_rising_plate_is_carried():
     rise = float(sim.positions()[0, 1]) - y0
     assert abs(rise - 0.04) < 0.02 * 0.04, rise
     assert abs(float(sim.velocities()[0, 1]) - 0.1) < 0.05 * 0.1
-    # the plate carries the element's weight plus what accelerates it: the mean load is m g
+    # at constant speed the plate carries the element's weight (measured 3.920 N/m, m g = 3.924)
     assert sim.wall_contacts()["plate"] == 1
+    assert abs(-sim.wall_forces()["plate"][1] - sim.mass * 9.81) < 0.01 * sim.mass * 9.81
 
 
 @pytest.fixture(scope="module")

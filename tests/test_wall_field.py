@@ -30,6 +30,7 @@ import taichi as ti
 from conftest import TINY_CASE
 from taichi_sph import backend
 from taichi_sph.config import validate
+from taichi_sph.walls.build import VOXEL_MARGIN_CELLS
 from taichi_sph.walls.field import WallSet
 from taichi_sph.walls.geometry import Box, Face, Plane, Polygon, Polyline, contact_surfaces
 from taichi_sph.walls.sdf import grid_extent, voxelise
@@ -60,10 +61,10 @@ def _case_3d():
 
 
 def _sim_grid(shape, cfg, wall):
-    """The grid the Simulation builds for this wall (same extent and margin, simulation.py)."""
+    """The grid box the Simulation builds for this wall (walls/build.py), every brick kept."""
     radius = cfg.method.kernel_distance_factor * cfg.method.element_size
     reach = max(radius, max(wall.normal_distance_factor, wall.tangential_distance_factor) * cfg.method.element_size)
-    margin = reach + 2 * wall.voxel_size
+    margin = reach + VOXEL_MARGIN_CELLS * wall.voxel_size
     lo, hi = grid_extent(shape, cfg.domain.min, cfg.domain.max, margin)
     return voxelise(shape, lo, hi, wall.voxel_size)
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import CASE_3D as CASE_3D_NO_WALLS
 from conftest import TINY_CASE, write_case
 from taichi_sph.config import CaseError, load, validate
 from taichi_sph.schema import MOTION, SECTION_BY_NAME, markdown
@@ -22,14 +23,7 @@ SRC = "walls_case.toml"  # the source every message must start with
 BOUNDARIES = Path(__file__).resolve().parent.parent / "boundaries"
 CUBE = BOUNDARIES / "obstacle.stl"  # closed cube, edge 0.1 m, centred at the origin
 
-CASE_3D = {
-    "case": {"name": "w3", "dimension": 3, "end_time": 0.1, "output_interval": 0.05},
-    "domain": {"min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0]},
-    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 20.0, "gravity": [0.0, 0.0, -9.81]},
-    "method": {"element_size": 0.05},
-    "fluid_blocks": [{"min": [0.0, 0.0, 0.0], "max": [0.2, 0.2, 0.2]}],
-    "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0]}],
-}
+CASE_3D = {**CASE_3D_NO_WALLS, "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0]}]}
 
 
 def _with_wall(base, wall, **block):
