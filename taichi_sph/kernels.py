@@ -119,6 +119,37 @@ class SmoothingKernel:
         self._fill_w(r, out)
         return out.astype(float)
 
+    @ti.kernel
+    def _fill_grad_factor(self, r: ti.types.ndarray(), out: ti.types.ndarray()):
+        for k in range(r.shape[0]):
+            out[k] = self.grad_factor(r[k])
+
+    def grad_factor_host(self, r):
+        """(1/r) dW/dr at the radii r > 0 [m] (numpy in and out), by the solver's ti.func."""
+        import numpy as np
+
+        from .backend import numpy_real
+
+        r = np.ascontiguousarray(r, dtype=numpy_real())
+        out = np.zeros_like(r)
+        self._fill_grad_factor(r, out)
+        return out.astype(float)
+
+    def lattice_second_moment(self, spacing: float, eta2: float) -> float:
+        """sum_j V_j f(r_j) r_j^2 / (r_j^2 + eta2) x_j^2 over a square (cubic) lattice of
+        `spacing` around an element at a lattice point: -1 for the continuous kernel; the
+        discrete sum differs by a few per cent at R = 2.6 s0 (Wendland: 2D -0.963)."""
+        import numpy as np
+
+        n = int(np.ceil(self.radius / spacing))
+        ax = np.arange(-n, n + 1) * spacing
+        pts = np.stack(np.meshgrid(*[ax] * self.dim, indexing="ij"), -1).reshape(-1, self.dim)
+        r = np.linalg.norm(pts, axis=1)
+        keep = (r > 0) & (r < self.radius)
+        pts, r = pts[keep], r[keep]
+        f = self.grad_factor_host(r)
+        return float(np.sum(f * r ** 2 / (r ** 2 + eta2) * pts[:, 0] ** 2) * spacing ** self.dim)
+
     def plane_integral(self, distances, samples: int = 2001):
         """W_plane(d): W integrated over a plane at distance d [1/m] (a line in 2D, a
         plane in 3D; trapezoidal in the in-plane radius).  Integrates to 1/2 over d."""
