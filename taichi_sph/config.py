@@ -329,13 +329,55 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
         if w.motion is not None:
             from .walls.motion import Motion
 
+            motion = Motion.from_config(w.motion, dim, base_dir, chk.source, w.name)
             if w.shape == "plane":
-                # its field covers the domain only: a plane sliding along itself would leave it
-                chk.fail(where + " motion", "no motion on a plane (model a moving plate as a box)", show_got=False)
-            changes["motion"] = Motion.from_config(w.motion, dim, base_dir, chk.source, w.name)
+                # its field covers the domain only, so it may move only along itself (a sliding plate)
+                n = [c / math.sqrt(sum(x * x for x in w.normal)) for c in w.normal]
+                if not motion.slides_along(n):
+                    chk.fail(where + " motion", "a motion that slides the plane along itself (translation or "
+                             "oscillation perpendicular to its normal; in 3D a rotation about an axis along it); "
+                             "model a plate that moves otherwise as a box", show_got=False)
+            changes["motion"] = motion
+        if w.thermal_boundary_type == "fixed_temperature" and w.temperature is None:
+            chk.fail(where + " temperature", "this key to be set with thermal_boundary_type = \"fixed_temperature\" "
+                     "(the wall temperature [K])", show_got=False)
+        if w.thermal_boundary_type == "adiabatic" and w.temperature is not None:
+            chk.fail(where + " thermal_boundary_type", "\"fixed_temperature\" where a wall temperature is set "
+                     "(an adiabatic wall has none)", w.thermal_boundary_type)
+        if w.distance_floor_factor > w.tangential_distance_factor:
+            chk.fail(where + " distance_floor_factor", f"a floor no larger than tangential_distance_factor "
+                     f"({w.tangential_distance_factor:g})", w.distance_floor_factor)
         walls = walls[:i] + (_replace(w, fluid_side=side, voxel_size=w.voxel_size or 0.5 * s0, **changes),) \
             + walls[i + 1:]
     v["walls"] = walls
+
+    fluid = v["fluid"]
+    for i, w in enumerate(walls):
+        if w.boundary_type != "free_slip" and fluid["viscosity"] <= 0.0:
+            chk.fail(_where(sec, i, {"name": w.name}, "boundary_type"),
+                     "'free_slip' with [fluid] viscosity = 0 (the no-slip laws need mu > 0)", w.boundary_type)
+    if v["thermal"]["enabled"]:
+        for key in ("specific_heat", "thermal_conductivity", "initial_temperature"):
+            if fluid[key] is None:
+                k = SECTION_BY_NAME["fluid"].key(key)
+                chk.fail(f"[fluid] {key}", f"this key to be set with [thermal] enabled = true "
+                         f"({k.doc.split(';')[0]} [{k.unit}])", show_got=False)
+        for i, w in enumerate(walls):
+            if w.thermal_boundary_type == "fixed_temperature" and w.boundary_type == "no_slip_turbulent":
+                from .walls.wall_laws import thermal_sublayer_y_plus
+
+                pr = fluid["viscosity"] * fluid["specific_heat"] / fluid["thermal_conductivity"]
+                try:
+                    thermal_sublayer_y_plus(pr, w.wall_prandtl_number, w.kappa, w.log_law_e)
+                except ValueError as exc:
+                    chk.fail(_where(sec, i, {"name": w.name}, "wall_prandtl_number"),
+                             f"a wall Prandtl number for which the two T+ branches of (2-56) meet at Pr = {pr:.3g} "
+                             f"({exc})", w.wall_prandtl_number)
+    else:
+        for i, p in enumerate(v["probes"]):
+            if p.quantity == "temperature":
+                chk.fail(_where(SECTION_BY_NAME["probes"], i, {"name": p.name}, "quantity"),
+                         "a quantity other than 'temperature' while [thermal] enabled is false", p.quantity)
 
     sec = SECTION_BY_NAME["probes"]
     names = set()

@@ -39,10 +39,11 @@ class Section:
 
 KERNELS = ("wendland", "cubic", "quintic")
 EOS = ("tait", "linear")
-BOUNDARY_TYPES = ("free_slip",)  # no-slip laws arrive with the wall-law issue
+BOUNDARY_TYPES = ("free_slip", "no_slip_laminar", "no_slip_turbulent")
+THERMAL_BOUNDARY_TYPES = ("adiabatic", "fixed_temperature")
 WALL_SHAPES = ("box", "plane", "sphere", "cylinder", "mesh", "polygon", "polyline")
 FLUID_SIDES = ("inside", "outside", "both")
-PROBE_QUANTITIES = ("pressure", "velocity", "density")
+PROBE_QUANTITIES = ("pressure", "velocity", "density", "temperature")
 
 SECTIONS = (
     Section("case", "What is run and for how long.", (
@@ -68,7 +69,18 @@ SECTIONS = (
         Key("equation_of_state", "choice", "tait", "-",
             "`tait`: p = rho0 c^2/gamma ((rho/rho0)^gamma - 1); `linear`: p = c^2 (rho - rho0).", EOS),
         Key("tait_exponent", "pos_float", 7.0, "-", "gamma of the Tait equation."),
+        Key("specific_heat", "pos_float", None, "J/(kg K)", "Specific heat c_p; required when `[thermal] enabled`."),
+        Key("thermal_conductivity", "pos_float", None, "W/(m K)",
+            "Thermal conductivity k (Cleary & Monaghan 1999 conduction between elements, and walls); required "
+            "when `[thermal] enabled`."),
+        Key("initial_temperature", "pos_float", None, "K",
+            "Temperature of the fluid at the start (a block may set its own); required when `[thermal] enabled`."),
     )),
+    Section("thermal", "Heat transfer: a temperature per element, conduction between elements (Cleary & Monaghan "
+                       "1999), `m c_p dT/dt = sum Q`, and heat from walls with `thermal_boundary_type = "
+                       "\"fixed_temperature\"` (WALLS.md 2-55..2-57). The time step obeys 0.1 rho c_p h^2 / k.", (
+        Key("enabled", "bool", False, "-", "Switch the thermal model on."),
+    ), required=False),
     Section("method", "Discretisation and time stepping.", (
         Key("element_size", "pos_float", unit="m", doc="Initial element spacing s0; element mass rho0 s0^D."),
         Key("kernel", "choice", "wendland", "-", "Smoothing kernel.", KERNELS),
@@ -86,6 +98,13 @@ SECTIONS = (
             "the neighbours the wall cuts off, 2 max(p_i, 0) (m/rho_i) W_plane(d) n (W integrated over the wall "
             "plane; reaction on the wall). Removes the near-wall pressure excess of the plain model; not in the "
             "source model, so off by default."),
+        Key("wall_diffusion_correction", "bool", True, "-",
+            "Give elements between h_t and a kernel radius from a wall the viscous force and the heat conduction "
+            "of the neighbours the wall cuts off, as mirror elements carrying the wall's values extrapolated "
+            "linearly: a = -2 nu W_plane(d) v_t / d on `no_slip_laminar` walls, dT/dt = 2 alpha W_plane(d) "
+            "(T_w - T_i) / d on `fixed_temperature` walls that are not turbulent (reaction on the wall). Inside h_t "
+            "eqs. (2-51)/(2-55) act alone. Not in the source model, whose near-wall layers then run ~5 % fast in "
+            "a Poiseuille flow; false gives the source model."),
     )),
     Section("output", "What the run writes besides `summary.json`.", (
         Key("frames", "bool", True, "-", "Write particle frames `frames/frame_NNNNNN.vtp` and `particles.pvd`."),
@@ -102,13 +121,16 @@ SECTIONS = (
             "Fill the inside of this closed wall (a container: `fluid_side = \"inside\"`) instead of a box; with "
             "`min`/`max` also set, only the part of the inside within the box."),
         Key("initial_velocity", "vec", None, "m/s", "Initial velocity; default zero."),
+        Key("temperature", "pos_float", None, "K", "Initial temperature of this block; default "
+                                                     "`[fluid] initial_temperature` (thermal model only)."),
         Key("hydrostatic", "bool", True, "-",
             "Start with the hydrostatic density of a column whose free surface is the block's top "
             "(along gravity), so that a resting fluid starts near equilibrium."),
     ), array=True),
-    Section("walls", "Walls, each a surface voxelised into a distance grid and touched with the "
-                     "spring-dashpot contact of WALLS.md (2-49)/(2-50). Closed shapes get a signed field; open "
-                     "ones (plane with `both`, polyline, open meshes) an unsigned one, with fluid on both sides.", (
+    Section("walls", "Walls, each a surface voxelised into a distance grid and touched the way a DEM code touches "
+                     "it: the spring-dashpot normal force of WALLS.md (2-49)/(2-50), a tangential law (2-51..2-54) "
+                     "and wall heat (2-55..2-57). Closed shapes get a signed field; open ones (plane with `both`, "
+                     "polyline, open meshes) an unsigned one, with fluid on both sides.", (
         Key("name", "name", doc="Wall name; used for columns in `walls.csv`."),
         Key("shape", "choice", unit="-", doc="Geometry kind (`polygon`, `polyline`: 2D only; `cylinder`: 3D only; "
                                              "`sphere` is a circle in 2D).", choices=WALL_SHAPES),
@@ -139,27 +161,51 @@ SECTIONS = (
             "mesh and `both` for an open one; `inside`/`outside` on a mesh that is not watertight is repaired "
             "(with a warning) or refused. On a closed side an element that got through is pushed back.",
             FLUID_SIDES),
-        Key("boundary_type", "choice", "free_slip", "-", "Tangential law; `free_slip` only for now.", BOUNDARY_TYPES),
+        Key("boundary_type", "choice", "free_slip", "-",
+            "Tangential law while d < f_t s0, on v_t relative to the wall: `free_slip` (none); `no_slip_laminar` "
+            "(2-51), F_t = -mu A v_t / d_eff; `no_slip_turbulent` (2-52..2-54), F_t = -rho u_tau^2 A v_t/|v_t| with "
+            "u_tau from the law of the wall (laminar below `viscous_sublayer_y_plus`). A = s0^(D-1), "
+            "d_eff = max(d, `distance_floor_factor` s0).", BOUNDARY_TYPES),
+        Key("roughness", "nonneg_float", 0.0, "m",
+            "Equivalent sand-grain roughness k_s of a `no_slip_turbulent` wall: the log law is shifted by the "
+            "Cebeci-Bradshaw Delta B(k_s+), k_s+ = rho u_tau k_s / mu (smooth below k_s+ = 2.25, fully rough above "
+            "90); 0: smooth."),
+        Key("kappa", "pos_float", 0.4187, "-", "von Karman constant of the log law (Launder & Spalding 1974)."),
+        Key("log_law_e", "pos_float", 9.793, "-", "E of the log law u+ = ln(E y+) / kappa."),
+        Key("viscous_sublayer_y_plus", "pos_float", 11.225, "-",
+            "y+_v: below it u+ = y+ (laminar); where the two branches meet for the default kappa and E."),
+        Key("distance_floor_factor", "pos_float", 0.25, "-",
+            "d_eff = max(d, factor s0) in the tangential force and the wall heat, so that an element pushed into "
+            "the wall cannot make them singular."),
+        Key("thermal_boundary_type", "choice", "adiabatic", "-",
+            "`adiabatic` (no heat) or `fixed_temperature` (heat to elements with d < f_t s0: conduction "
+            "Q = k A (T_w - T_i)/d_eff, or the turbulent wall function (2-55) on a `no_slip_turbulent` wall).",
+            THERMAL_BOUNDARY_TYPES),
+        Key("temperature", "pos_float", None, "K", "Wall temperature T_w; required with `fixed_temperature`."),
+        Key("wall_prandtl_number", "pos_float", 0.85, "-",
+            "Turbulent (wall) Prandtl number Pr_w of the thermal wall function (2-56)/(2-57)."),
         Key("stiffness_factor", "pos_float", 0.5, "-", "f_k in K = f_k rho c^2 s0^(D-2), eq. (2-50)."),
         Key("damping_factor", "nonneg_float", 0.0, "-",
             "f_d: damping as a fraction of critical, C = f_d 2 sqrt(m K), eq. (2-49)."),
         Key("normal_distance_factor", "pos_float", 0.5, "-", "f_n: the normal force acts while d < f_n s0."),
         Key("tangential_distance_factor", "pos_float", 1.0, "-",
-            "f_t: the tangential force acts while d < f_t s0 (no effect with free slip)."),
+            "f_t: the tangential force and the wall heat act while d < f_t s0."),
         Key("voxel_size", "pos_float", None, "m", "Voxel size of the wall's distance grid; default s0/2."),
         Key("cut_interactions", "bool", False, "-",
             "Drop element-element interactions across this wall (pairs on opposite sides of it, each behind the "
             "other's tangent plane of the wall), so that a thin wall separates the fluid on its two sides. Off by "
             "default: as in the source model, elements interact through a wall."),
         Key("motion", "motion", None, "-", "Prescribed rigid motion, a `[walls.motion]` table (below); "
-                                            "default: the wall stands still."),
+                                            "default: the wall stands still. A `plane` may only slide along "
+                                            "itself (a moving plate in a Couette flow)."),
     ), array=True, required=False),
     Section("probes", "Points where the fluid is sampled (Shepard-normalised SPH interpolation) "
                       "every `history_interval` into `probes.csv`.", (
         Key("name", "name", doc="Probe name; column prefix in `probes.csv`."),
         Key("position", "vec", unit="m", doc="Probe position."),
         Key("quantity", "choice", unit="-", doc="`pressure` [Pa], `velocity` [m/s] (one column per axis), "
-                                                "`density` [kg/m3].", choices=PROBE_QUANTITIES),
+                                                "`density` [kg/m3], `temperature` [K] (thermal model only).",
+            choices=PROBE_QUANTITIES),
     ), array=True, required=False),
 )
 
@@ -167,9 +213,11 @@ MOTION_TYPES = ("translation", "rotation", "oscillation", "table")
 
 # documentation of the [walls.motion] sub-table; taichi_sph.walls.motion validates it
 MOTION = Section("walls.motion", "Prescribed rigid motion of a wall (optional). The distance field stays in the "
-                                 "wall's own frame; the wall's velocity at the contact point enters v_rel of (2-49). "
-                                 "Loads and torques stay in `walls.csv`; the torque is about `center` (carried "
-                                 "with the wall's translation), or the origin without one.", (
+                                 "wall's own frame; the wall's velocity at the contact point enters v_rel of (2-49) "
+                                 "and (2-51..2-54). Loads and torques stay in `walls.csv`; the torque is about "
+                                 "`center` (carried with the wall's translation), or the origin without one. A plane "
+                                 "may only slide along itself: its geometry and torque reference stay, its surface "
+                                 "velocity acts.", (
     Key("type", "choice", unit="-", doc="`translation`, `rotation`, `oscillation` (sinusoidal translation) or "
                                         "`table` (piecewise linear poses from a file).", choices=MOTION_TYPES),
     Key("velocity", "vec", unit="m/s", doc="translation: constant velocity."),

@@ -69,12 +69,18 @@ class Wall:
 
     @property
     def moving(self) -> bool:
-        return self.config.motion is not None
+        """Whether the geometry moves (a plane that slides along itself does not: only its
+        surface velocity acts, see :attr:`sliding`)."""
+        return self.config.motion is not None and not self.sliding
+
+    @property
+    def sliding(self) -> bool:
+        return self.config.motion is not None and self.config.shape == "plane"
 
     def to_wall_frame(self, pts) -> np.ndarray:
         """World points at t = 0 into the wall's own frame (its pose at t = 0 may differ
         from the geometry as written: an oscillation's phase, a table's first row)."""
-        if self.config.motion is None:
+        if not self.moving:
             return np.asarray(pts, float)
         rot, trans = self.config.motion.pose(0.0)
         return (np.asarray(pts, float) - trans) @ rot

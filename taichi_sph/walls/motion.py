@@ -309,6 +309,14 @@ class Motion:
     def moving(self) -> bool:
         return self.type != "static"
 
+    def slides_along(self, normal, tol: float = 1e-9) -> bool:
+        """Whether the motion keeps every plane of this unit normal in place (a plate sliding
+        along itself: the geometry stays, only its surface velocity acts)."""
+        return False
+
+
+SLIDING_TOLERANCE = 1e-9  # |cos| between a sliding motion and the plane normal counted as 0
+
 
 class _Translation(Motion):
     type = "translation"
@@ -323,6 +331,10 @@ class _Translation(Motion):
 
     def _max_speed(self, corners):
         return np.linalg.norm(self.velocity)
+
+    def slides_along(self, normal, tol=SLIDING_TOLERANCE):
+        speed = np.linalg.norm(self.velocity)
+        return speed == 0.0 or abs(float(np.dot(self.velocity, normal))) <= tol * speed
 
 
 class _Rotation(Motion):
@@ -344,6 +356,10 @@ class _Rotation(Motion):
         # bound holds for wall points (a rotation about the axis keeps the distance to it)
         return max(np.linalg.norm(self._W @ (x - self._c)) for x in corners)
 
+    def slides_along(self, normal, tol=SLIDING_TOLERANCE):
+        # 3D: turning about an axis along the normal keeps the plane; in 2D a line cannot turn in place
+        return self.dim == 3 and abs(abs(float(np.dot(self.axis, normal))) - 1.0) <= tol
+
 
 class _Oscillation(Motion):
     type = "oscillation"
@@ -363,6 +379,9 @@ class _Oscillation(Motion):
 
     def _max_speed(self, corners):
         return 2.0 * math.pi * self.frequency * self.amplitude
+
+    def slides_along(self, normal, tol=SLIDING_TOLERANCE):
+        return abs(float(np.dot(self.direction, normal))) <= tol
 
 
 def _read_table(path: Path, dim: int, w: _Where):
