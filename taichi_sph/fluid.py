@@ -10,11 +10,19 @@ drift, then the forces at its end (see :mod:`taichi_sph.integrator`).
   (r^2 + eta^2) V_j`` with ``rho^H_ji`` the hydrostatic density difference of j over i
 - pressure: ``-sum_j m (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij``
 - laminar viscosity (Morris, Fox & Zhu 1997): ``sum_j m (mu_i + mu_j) (x_ij . grad_i W_ij)
-  v_ij / (rho_i rho_j (r^2 + eta^2))``
+  v_ij / (rho_i rho_j (r^2 + eta^2))``, divided by the operator's second moment on the
+  initial lattice (``diffusion_scale``: the discrete sum gives 0.963 of the viscosity with
+  Wendland in 2D; the same scale applies to the conduction)
+- heat (Cleary & Monaghan 1999), one fluid: ``m c_p dT_i/dt = sum_j 4 m^2/(rho_i rho_j)
+  (k/2) (T_i - T_j) (x_ij . grad_i W_ij)/(r^2 + eta^2) + Q_wall``
 - artificial viscosity (Monaghan 1992): ``-sum_j m Pi_ij grad_i W_ij``, ``Pi_ij = -alpha c
   mu_ij / rho_bar``, ``mu_ij = h v_ij . x_ij / (r^2 + eta^2)`` for approaching pairs
-- walls: eq. (2-49)/(2-50), see :mod:`taichi_sph.walls.contact`, with v_n relative to the
-  wall's velocity at the contact point (moving walls); each element samples only the wall
+- walls: eq. (2-49)/(2-50) and the tangential laws (2-51..2-54), see
+  :mod:`taichi_sph.walls.contact`, with v_rel relative to the wall's velocity at the
+  contact point (moving walls); wall heat (2-55..2-57) into fixed-temperature walls' contacts;
+  optionally (``method.wall_diffusion_correction``, on by default) the viscous force and
+  conduction of the neighbours a no-slip laminar / heated wall cuts off, for elements
+  between h_t and a kernel radius; each element samples only the wall
   surfaces whose grid overlaps its neighbour cell (``surface_mask``); optionally the
   pressure push of the neighbours a wall cuts off (``method.wall_pressure_correction``);
   reactions: force, torque about the wall's reference point, contact count
@@ -30,7 +38,9 @@ import math
 import numpy as np
 import taichi as ti
 
-from .walls.contact import normal_force, stiffness, stiffness_func
+from .walls.contact import normal_force, stiffness, stiffness_func, tangential_force
+from .walls.wall_laws import (LAW_CODES, NO_SLIP_LAMINAR, NO_SLIP_TURBULENT, thermal_sublayer_y_plus,
+                               wall_heat_flux_func)
 
 PLANE_TABLE_SIZE = 128  # intervals of the W_plane(d) table on [0, R]
 CORRECTION_RAMP = 0.5  # [s0] the wall pressure correction blends in over this width beyond h_n,
@@ -42,6 +52,12 @@ CONTACT_DENSITY_MARGIN = 1.05  # K of the time-step limit taken at 1.05 rho0
 CONTACT_STEP_FACTOR = 0.5  # dt <= 0.5 / (omega (1 + f_d)), omega = sqrt(K/m) of the wall spring
 FORCE_STEP_FACTOR = 0.25  # dt <= 0.25 sqrt(h / max|a|), Monaghan (1989)
 VISCOUS_STEP_FACTOR = 0.125  # dt <= 0.125 rho h^2 / mu, Morris et al. (1997)
+THERMAL_STEP_FACTOR = 0.1  # dt <= 0.1 rho c_p h^2 / k (FLUID.md)
+WALL_SHEAR_STEP_FACTOR = 1.0  # dt <= 1 / lambda, lambda = dF_t/dU / m of the stiffest wall shear contact
+                              # (explicit damping is stable below 2 / lambda; half of that leaves room
+                              # for the SPH viscous term acting on the same element)
+THERMAL_CODES = {"adiabatic": 0, "fixed_temperature": 1}
+NO_Y_PLUS = -1.0  # y_plus of an element touching no no-slip wall (NaN on the host)
 
 
 MASK_BITS = 31  # wall surfaces a cell mask can tell apart (int32 bits); more: every surface is sampled
@@ -70,7 +86,8 @@ def surface_cell_mask(grid, boxes) -> np.ndarray:
 @ti.data_oriented
 class FluidModel:
     def __init__(self, *, dim, state, grid, kernel, walls, real, rho0, mass, element_size,
-                 eos, tait_exponent, fluid, method, wall_configs, snapshot_size=0, surface_boxes=None):
+                 eos, tait_exponent, fluid, method, wall_configs, thermal, snapshot_size=0,
+                 surface_boxes=None):
         """snapshot_size: room for that many element-wall contacts in contact_snapshot
         (per-face wall loads); 0 allocates nothing.  surface_boxes: per wall surface the
         world box (lo, hi) its grid covers, or None for a moving one (see surface_mask)."""
@@ -84,6 +101,11 @@ class FluidModel:
         self.s0 = float(element_size)
         self.h = kernel.h
         self.eta2 = ETA2_FACTOR * self.h ** 2
+        # the pair sums of the Morris viscosity and the Cleary conduction are second
+        # differences whose weight sums to -lattice_moment instead of 1 on the initial
+        # lattice (Wendland 2D: 0.963, i.e. 3.7 % too little viscosity); divide it out
+        self.lattice_moment = -kernel.lattice_second_moment(self.s0, self.eta2)
+        self.diffusion_scale = 1.0 / self.lattice_moment
         self.r_min2 = (COINCIDENT_FACTOR * self.h) ** 2
         self.eos = eos
         self.gamma = float(tait_exponent)
@@ -98,6 +120,39 @@ class FluidModel:
         self.wall_fk = ti.field(real, nw)
         self.wall_fd = ti.field(real, nw)
         self.wall_hn = ti.field(real, nw)
+        # tangential laws and wall heat (WALLS.md 2-51..2-57); the law of each wall is fixed
+        # at build, so free-slip-only cases compile none of it
+        self.area = self.s0 ** (dim - 1)  # A = s0^(D-1) [m^2] (2D: m per m depth)
+        self.wall_law = ti.field(ti.i32, nw)
+        self.wall_ht = ti.field(real, nw)  # h_t = f_t s0 [m]
+        self.wall_dmin = ti.field(real, nw)  # d_min [m]
+        self.wall_kappa = ti.field(real, nw)
+        self.wall_E = ti.field(real, nw)
+        self.wall_ypv = ti.field(real, nw)  # y+_v
+        self.wall_ks = ti.field(real, nw)  # k_s [m]
+        self.wall_thermal = ti.field(ti.i32, nw)
+        self.wall_T = ti.field(real, nw)  # T_w - T_ref [K]
+        self.wall_prw = ti.field(real, nw)  # Pr_w
+        self.wall_ypt = ti.field(real, nw)  # y+_T (where the two T+ branches meet)
+        self.no_slip = any(LAW_CODES[wc.boundary_type] != 0 for wc in wall_configs)
+        self.thermal = bool(thermal.enabled)
+        self.wall_heating = self.thermal and any(wc.thermal_boundary_type == "fixed_temperature"
+                                                 for wc in wall_configs)
+        # temperatures are stored relative to T_ref (the fluid's initial temperature): the
+        # small increments of slow heating would otherwise round away in f32 (measured:
+        # 1 % of the heat lost at 300 K in the heated channel)
+        self.t_ref = float(fluid.initial_temperature) if self.thermal else 0.0  # [K]
+        self.cp = ti.field(real, ())  # [J/(kg K)]
+        self.k_heat = ti.field(real, ())  # thermal conductivity [W/(m K)]
+        # per-wall loads of the last force evaluation, besides force and torque
+        self.wall_heat = ti.field(real, nw)  # heat into the fluid [W] (2D: W/m)
+        self.wall_shear_sum = ti.field(real, nw)  # sum of |tau_w| over shear contacts [Pa]
+        self.wall_utau_sum = ti.field(real, nw)  # sum of u_tau [m/s]
+        self.wall_yplus_sum = ti.field(real, nw)
+        self.wall_shear_contacts = ti.field(ti.i32, nw)  # elements with d < h_t of a no-slip wall
+        self.max_wall_rate = ti.field(real, ())  # largest dF_t/dU / m over contacts [1/s]
+        if self.no_slip:
+            self.y_plus = ti.field(real, state.capacity)  # of the nearest no-slip contact, else NO_Y_PLUS
         # per-wall loads of the last force evaluation: force on the wall [N] (2D: N/m)
         self.wall_force = ti.Vector.field(dim, real, nw)
         self.wall_torque = ti.Vector.field(3, real, nw)  # about wall_ref [N m] (2D: N m/m, z only)
@@ -115,8 +170,14 @@ class FluidModel:
         self.rho_half = ti.field(real, state.capacity)
         # wall pressure correction (schema: method.wall_pressure_correction)
         self.wall_pressure_correction = bool(method.wall_pressure_correction)
+        # wall diffusion correction (method.wall_diffusion_correction): only where some wall
+        # needs it (no-slip laminar, or a heated wall that is not turbulent)
+        self.diffusion_correction = bool(method.wall_diffusion_correction) and any(
+            wc.boundary_type == "no_slip_laminar"
+            or (thermal.enabled and wc.thermal_boundary_type == "fixed_temperature"
+                and wc.boundary_type != "no_slip_turbulent") for wc in wall_configs)
         self.plane_w = ti.field(real, PLANE_TABLE_SIZE + 1)  # W_plane on [0, R] [1/m]
-        if self.wall_pressure_correction:
+        if self.wall_pressure_correction or self.diffusion_correction:
             table = kernel.plane_integral(np.linspace(0.0, kernel.radius, PLANE_TABLE_SIZE + 1))
             self.plane_w.from_numpy(table.astype(self.plane_w.to_numpy().dtype))
         # walls that cut element-element interactions (walls.cut_interactions): the
@@ -151,10 +212,28 @@ class FluidModel:
         self.delta[None] = method.delta_sph
         self.alpha[None] = method.artificial_viscosity
         self.gravity[None] = list(fluid.gravity)
+        if self.thermal:
+            self.cp[None] = fluid.specific_heat
+            self.k_heat[None] = fluid.thermal_conductivity
         for w, wc in enumerate(wall_configs):
             self.wall_fk[w] = wc.stiffness_factor
             self.wall_fd[w] = wc.damping_factor
             self.wall_hn[w] = wc.normal_distance_factor * self.s0
+            self.wall_law[w] = LAW_CODES[wc.boundary_type]
+            self.wall_ht[w] = wc.tangential_distance_factor * self.s0
+            self.wall_dmin[w] = wc.distance_floor_factor * self.s0
+            self.wall_kappa[w] = wc.kappa
+            self.wall_E[w] = wc.log_law_e
+            self.wall_ypv[w] = wc.viscous_sublayer_y_plus
+            self.wall_ks[w] = wc.roughness
+            self.wall_thermal[w] = THERMAL_CODES[wc.thermal_boundary_type]
+            self.wall_T[w] = (wc.temperature - self.t_ref) if wc.temperature is not None else 0.0  # T_w - T_ref
+            self.wall_prw[w] = wc.wall_prandtl_number
+            self.wall_ypt[w] = 0.0
+            if self.thermal and wc.thermal_boundary_type == "fixed_temperature" \
+                    and wc.boundary_type == "no_slip_turbulent":
+                pr = fluid.viscosity * fluid.specific_heat / fluid.thermal_conductivity
+                self.wall_ypt[w] = thermal_sublayer_y_plus(pr, wc.wall_prandtl_number, wc.kappa, wc.log_law_e)
 
     # --- equation of state --------------------------------------------------------
     @ti.func
@@ -230,12 +309,19 @@ class FluidModel:
             rho_j = st.rho[j]
             # p_over_rho2 holds p / rho^2 (set in compute_acceleration)
             a = (-self.mass * f * (self.p_over_rho2[i] + self.p_over_rho2[j])) * xij
-            a += (self.mass * 2.0 * self.mu[None] * f * r2 * inv / (rho_i * rho_j)) * vij
+            a += (self.mass * 2.0 * self.diffusion_scale * self.mu[None] * f * r2 * inv / (rho_i * rho_j)) * vij
             vx = vij.dot(xij)
             if vx < 0.0:
                 mu_ij = self.h * vx * inv
                 a += (self.mass * self.alpha[None] * self.c[None] * mu_ij * f / (0.5 * (rho_i + rho_j))) * xij
-            acc += a
+            if ti.static(self.thermal):
+                for k in ti.static(range(self.dim)):
+                    acc[k] += a[k]
+                # Cleary & Monaghan (1999), one fluid: k_i k_j/(k_i + k_j) = k/2, divided by m_i c_p
+                acc[self.dim] += (2.0 * self.diffusion_scale * self.mass * self.k_heat[None] / (self.cp[None] * rho_i * rho_j)
+                                  * (st.T[i] - st.T[j]) * f * r2 * inv)
+            else:
+                acc += a
 
     @ti.func
     def plane_kernel_integral(self, d):
@@ -260,46 +346,118 @@ class FluidModel:
 
     @ti.func
     def surface_force(self, i, surface, v_i):
-        """Force of one wall surface on element i moving at v_i [N] (contact, and the
-        pressure correction when on), with the contact's distance d, normal n and whether
-        it acts."""
+        """Force of one wall surface on element i moving at v_i [N] (normal contact (2-49),
+        tangential law (2-51..2-54), and the pressure correction when on), with the
+        distance d, normal n, whether the normal spring acts, and the wall-law numbers
+        of the contact: shear contact (d < h_t on a no-slip wall), tau_w [Pa], u_tau [m/s],
+        y+, and dF_t/dU / m [1/s] (for the time step)."""
         st = self.state
         w = self.walls.owner[surface]
         d, n, hit = self.walls.sample(surface, st.x[i])
         f = ti.Vector.zero(float, self.dim)
         touching = 0
-        if hit and d < self.wall_hn[w]:
-            k = stiffness_func(self.wall_fk[w], st.rho[i], self.c[None], self.s0, self.dim)  # (2-50)
+        sheared = 0
+        tau = 0.0
+        u_tau = 0.0
+        y_plus = 0.0
+        rate = 0.0
+        reach = self.wall_hn[w]
+        if ti.static(self.no_slip):
+            reach = ti.max(reach, self.wall_ht[w])
+        if ti.static(self.diffusion_correction):
+            reach = ti.max(reach, self.kernel.radius)
+        if hit and d < reach:
             v_rel = v_i - self.walls.velocity_at(w, st.x[i] - d * n)
-            f = normal_force(d, n, v_rel, self.mass, k, self.wall_fd[w], self.wall_hn[w])
-            touching = 1
+            if d < self.wall_hn[w]:
+                k = stiffness_func(self.wall_fk[w], st.rho[i], self.c[None], self.s0, self.dim)  # (2-50)
+                f = normal_force(d, n, v_rel, self.mass, k, self.wall_fd[w], self.wall_hn[w])
+                touching = 1
+            if ti.static(self.no_slip):
+                law = self.wall_law[w]
+                if law != 0 and d < self.wall_ht[w]:
+                    d_eff = ti.max(d, self.wall_dmin[w])
+                    ft, tau, u_tau, rate = tangential_force(
+                        v_rel, n, d_eff, st.rho[i], self.mu[None], self.area, law, self.wall_kappa[w],
+                        self.wall_E[w], self.wall_ypv[w], self.wall_ks[w])
+                    f += ft
+                    rate /= self.mass
+                    y_plus = st.rho[i] * u_tau * d_eff / self.mu[None]
+                    sheared = 1
+            if ti.static(self.diffusion_correction):
+                if self.wall_law[w] == NO_SLIP_LAMINAR and d >= self.wall_ht[w]:
+                    # the cut-off neighbours as mirrors moving at v_w - (d_g/d)(v_i - v_w)
+                    v_t = v_rel - v_rel.dot(n) * n
+                    f -= (2.0 * self.mu[None] * self.mass / st.rho[i] * self.plane_kernel_integral(d) / d) * v_t
         if ti.static(self.wall_pressure_correction):
             # beyond the spring's reach, push as the cut-off neighbours would (mirror
             # pressure p_j = p_i); inside it the spring already carries the element
             if hit and d > self.wall_hn[w] and d < self.kernel.radius:
                 ramp = ti.min((d - self.wall_hn[w]) / (CORRECTION_RAMP * self.s0), 1.0)
                 f += (ramp * 2.0 * ti.max(st.p[i], 0.0) * self.mass / st.rho[i] * self.plane_kernel_integral(d)) * n
-        return f, d, n, touching
+        return f, d, n, hit, touching, sheared, tau, u_tau, y_plus, rate
+
+    @ti.func
+    def surface_heat(self, i, surface, d, hit, u_tau):
+        """Heat rate from one wall surface into element i [W] (2D: W/m): (2-55)..(2-57) on a
+        turbulent wall, conduction k A (T_w - T_i) / d_eff otherwise; 0 for an adiabatic wall
+        or beyond h_t."""
+        w = self.walls.owner[surface]
+        q = 0.0
+        if hit and self.wall_thermal[w] == 1 and d < self.wall_ht[w]:
+            st = self.state
+            d_eff = ti.max(d, self.wall_dmin[w])
+            q = self.area * wall_heat_flux_func(
+                self.wall_T[w] - st.T[i], d_eff, st.rho[i], self.cp[None], self.k_heat[None], self.mu[None], u_tau,
+                self.wall_law[w], self.wall_prw[w], self.wall_kappa[w], self.wall_E[w], self.wall_ypt[w])
+        if ti.static(self.diffusion_correction):
+            if hit and self.wall_thermal[w] == 1 and self.wall_law[w] != NO_SLIP_TURBULENT \
+                    and d >= self.wall_ht[w] and d < self.kernel.radius:
+                st = self.state
+                # mirrors at T_w - (d_g/d)(T_i - T_w): conduction of the cut-off neighbours
+                q = (2.0 * self.k_heat[None] * self.mass / st.rho[i] * self.plane_kernel_integral(d) / d
+                     * (self.wall_T[w] - st.T[i]))
+        return q
 
     @ti.func
     def wall_force_on(self, i):
-        """Sum of wall forces on element i [N]; adds the reactions (force, torque about
-        the wall's reference point, contact count) to the walls."""
+        """Sum of wall forces on element i [N] and of wall heat into it [W]; adds the
+        reactions (force, torque about the wall's reference point, contact counts, heat,
+        shear diagnostics) to the walls and sets the element's y+."""
         f = ti.Vector.zero(float, self.dim)
+        heat = 0.0
         mask = -1
         if ti.static(self.masked):
             mask = self.surface_mask[self.grid.flat(self.grid.cell_coord(self.state.x[i]))]
+        nearest = 1e30
+        yp = NO_Y_PLUS
         for surface in range(self.walls.n_surfaces):
             if ((mask >> surface) & 1) == 0:
                 continue
             w = self.walls.owner[surface]
-            fs, d, n, touching = self.surface_force(i, surface, self.state.v[i])
-            if touching or fs.norm_sqr() > 0.0:  # atomics only for elements that touch
+            fs, d, n, hit, touching, sheared, tau, u_tau, y_plus, rate = self.surface_force(i, surface, self.state.v[i])
+            if touching or sheared or fs.norm_sqr() > 0.0:  # atomics only for elements that touch
                 f += fs
                 self.wall_force[w] -= fs
                 self.wall_torque[w] += self.torque(self.state.x[i] - d * n - self.wall_ref[w], -fs)
                 self.wall_contacts[w] += touching
-        return f
+            if ti.static(self.no_slip):
+                if sheared:
+                    self.wall_shear_sum[w] += tau
+                    self.wall_utau_sum[w] += u_tau
+                    self.wall_yplus_sum[w] += y_plus
+                    self.wall_shear_contacts[w] += 1
+                    ti.atomic_max(self.max_wall_rate[None], rate)
+                    if d < nearest:
+                        nearest = d
+                        yp = y_plus
+            if ti.static(self.wall_heating):
+                q = self.surface_heat(i, surface, d, hit, u_tau)
+                if q != 0.0:
+                    heat += q
+                    self.wall_heat[w] += q
+        if ti.static(self.no_slip):
+            self.y_plus[i] = yp
+        return f, heat
 
     @ti.kernel
     def contact_snapshot(self) -> ti.i32:
@@ -312,8 +470,8 @@ class FluidModel:
             # the step's forces saw v(n+1/2) = v(n+1) - dt/2 a(n+1)
             v_half = st.v[i] - self.half_dt[None] * st.a[i]
             for surface in range(self.walls.n_surfaces):
-                fs, d, n, touching = self.surface_force(i, surface, v_half)
-                if touching or fs.norm_sqr() > 0.0:
+                fs, d, n, hit, touching, sheared, tau, u_tau, y_plus, rate = self.surface_force(i, surface, v_half)
+                if touching or sheared or fs.norm_sqr() > 0.0:
                     k = ti.atomic_add(self.snap_count[None], 1)
                     if k < self.snapshot_size:
                         self.snap_wall[k] = self.walls.owner[surface]
@@ -363,12 +521,24 @@ class FluidModel:
             self.wall_force[w] = ti.Vector.zero(float, self.dim)
             self.wall_torque[w] = ti.Vector.zero(float, 3)
             self.wall_contacts[w] = 0
+            self.wall_heat[w] = 0.0
+            self.wall_shear_sum[w] = 0.0
+            self.wall_utau_sum[w] = 0.0
+            self.wall_yplus_sum[w] = 0.0
+            self.wall_shear_contacts[w] = 0
+        self.max_wall_rate[None] = 0.0
         for i in range(st.n_active[None]):
-            a = ti.Vector.zero(float, self.dim)
-            self.grid.for_each_neighbor(i, st.x[i], st.x, self._force_pair, a)
+            acc = ti.Vector.zero(float, self.dim + ti.static(1 if self.thermal else 0))
+            self.grid.for_each_neighbor(i, st.x[i], st.x, self._force_pair, acc)
+            a = ti.Vector([acc[k] for k in ti.static(range(self.dim))])
+            heat = 0.0
             if ti.static(self.walls.n_surfaces > 0):
-                a += self.wall_force_on(i) / self.mass
+                fw, heat = self.wall_force_on(i)
+                a += fw / self.mass
             st.a[i] = a + self.gravity[None]
+            if ti.static(self.thermal):
+                # m c_p dT/dt = sum_j Q_ij + Q_wall; the pair sum is already per unit m c_p
+                st.dTdt[i] = acc[self.dim] + heat / (self.mass * self.cp[None])
 
     # --- integration: kick-drift-kick, density drifted with the positions -----------
     @ti.func
@@ -388,10 +558,12 @@ class FluidModel:
 
     @ti.func
     def kick_loop(self, dt):
-        """v(n+1) = v(n+1/2) + dt/2 a(n+1)."""
+        """v(n+1) = v(n+1/2) + dt/2 a(n+1); T(n+1) = T(n) + dt dT/dt(x(n+1), T(n))."""
         st = self.state
         for i in range(st.n_active[None]):
             st.v[i] += 0.5 * dt * st.a[i]
+            if ti.static(self.thermal):
+                st.T[i] += dt * st.dTdt[i]
 
     @ti.kernel
     def next_time_step(self, time_step_factor: float, other_limit: float) -> float:
@@ -401,8 +573,8 @@ class FluidModel:
     @ti.func
     def time_step_loop(self, time_step_factor, other_limit):
         """Adaptive step [s] into dt_out from the acoustic and body-force limits and
-        `other_limit` (viscous and wall-contact limits, which do not change during a
-        run); -1 when any element has a non-finite velocity, acceleration or density."""
+        `other_limit` (viscous, thermal and wall-contact limits, which do not change
+        during a run) and the wall-shear limit of the last force evaluation; -1 when any element has a non-finite velocity, acceleration or density."""
         st = self.state
         self.max_speed[None] = 0.0
         self.max_accel[None] = 0.0
@@ -421,6 +593,9 @@ class FluidModel:
             dt = time_step_factor * self.h / (self.c[None] + self.max_speed[None])
             if self.max_accel[None] > 0.0:
                 dt = ti.min(dt, FORCE_STEP_FACTOR * ti.sqrt(self.h / self.max_accel[None]))
+            if ti.static(self.no_slip):
+                if self.max_wall_rate[None] > 0.0:
+                    dt = ti.min(dt, WALL_SHEAR_STEP_FACTOR / self.max_wall_rate[None])
             dt = ti.min(dt, other_limit)
         self.dt_out[None] = dt
 
@@ -445,4 +620,10 @@ class FluidModel:
         omega = self.contact_omega(wall_configs)
         if omega > 0:
             lim["wall_contact"] = CONTACT_STEP_FACTOR / omega
+        if self.thermal:
+            lim["thermal"] = THERMAL_STEP_FACTOR * self.rho0 * float(self.cp[None]) * self.h ** 2 / float(self.k_heat[None])
+        floors = [wc.distance_floor_factor * self.s0 for wc in wall_configs if wc.boundary_type == "no_slip_laminar"]
+        if floors and mu > 0:
+            # the laminar wall shear at d = d_min: lambda = mu A / (d_min m) = nu / (d_min s0)
+            lim["wall_shear"] = WALL_SHEAR_STEP_FACTOR * min(floors) * self.s0 * self.rho0 / mu
         return lim

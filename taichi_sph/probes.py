@@ -1,4 +1,5 @@
-"""Point probes: Shepard-normalised SPH interpolation of pressure, density, velocity.
+"""Point probes: Shepard-normalised SPH interpolation of pressure, density, velocity,
+temperature.
 
     f(x) = sum_j V_j f_j W(x - x_j) / sum_j V_j W(x - x_j)
 
@@ -17,7 +18,8 @@ EMPTY_SHEPARD = 0.1  # sum_j V_j W_j below this: the probe is out of the fluid
 
 @ti.data_oriented
 class ProbeSet:
-    def __init__(self, dim, probe_configs, state, grid, kernel, mass, real):
+    def __init__(self, dim, probe_configs, state, grid, kernel, mass, real, t_ref=0.0):
+        """t_ref: the reference the state's temperatures are stored against [K]."""
         self.dim = dim
         self.configs = tuple(probe_configs)
         self.n = len(self.configs)
@@ -25,10 +27,11 @@ class ProbeSet:
         self.grid = grid
         self.kernel = kernel
         self.mass = float(mass)
+        self.t_ref = float(t_ref)
         n = max(1, self.n)
         self.position = ti.Vector.field(dim, real, n)
-        # [shepard sum, pressure, density, velocity...]
-        self.values = ti.Vector.field(3 + dim, real, n)
+        # [shepard sum, pressure, density, temperature, velocity...]
+        self.values = ti.Vector.field(4 + dim, real, n)
         if self.n:
             self.position.from_numpy(np.array([p.position for p in self.configs], numpy_real()))
 
@@ -39,13 +42,15 @@ class ProbeSet:
         acc[0] += wv
         acc[1] += wv * st.p[j]
         acc[2] += wv * st.rho[j]
+        if ti.static(st.thermal):
+            acc[3] += wv * st.T[j]
         for a in ti.static(range(self.dim)):
-            acc[3 + a] += wv * st.v[j][a]
+            acc[4 + a] += wv * st.v[j][a]
 
     @ti.kernel
     def _sample(self):
         for k in range(self.n):
-            acc = ti.Vector.zero(float, 3 + self.dim)
+            acc = ti.Vector.zero(float, 4 + self.dim)
             self.grid.for_each_neighbor(-1, self.position[k], self.state.x, self._pair, acc)
             self.values[k] = acc
 
@@ -64,9 +69,11 @@ class ProbeSet:
                 out[cfg.name] = vals[k, 1] * norm
             elif cfg.quantity == "density":
                 out[cfg.name] = vals[k, 2] * norm
+            elif cfg.quantity == "temperature":  # the field holds T - T_ref
+                out[cfg.name] = vals[k, 3] * norm + self.t_ref
             else:
                 for a, axis in enumerate("xyz"[: self.dim]):
-                    out[f"{cfg.name}.{axis}"] = vals[k, 3 + a] * norm
+                    out[f"{cfg.name}.{axis}"] = vals[k, 4 + a] * norm
         return out
 
     def columns(self) -> list[str]:

@@ -52,7 +52,9 @@ def block_box(cfg, block, walls):
 
 
 def seed(config, walls, warnings: list | None = None):
-    """(positions, velocities, densities) as float64 arrays; `walls` are the built
+    """(positions, velocities, densities, temperatures [K]) as float64 arrays (the
+    temperatures: each block's `temperature`, else the fluid's initial one, else NaN when
+    the fluid has none); `walls` are the built
     walls (:class:`taichi_sph.walls.build.Wall`), which answer ``fluid_distance``.
 
     Raises CaseError for a block that keeps no element; appends to `warnings` for a
@@ -63,7 +65,7 @@ def seed(config, walls, warnings: list | None = None):
     fl = config.fluid
     g = np.asarray(fl.gravity, float)
     gnorm = np.linalg.norm(g)
-    xs, vs, rs = [], [], []
+    xs, vs, rs, ts = [], [], [], []
     for k, block in enumerate(config.fluid_blocks):
         where = f"{config.source}: [[fluid_blocks]] #{k + 1}"
         lo, hi = block_box(config, block, walls)
@@ -100,4 +102,6 @@ def seed(config, walls, warnings: list | None = None):
         xs.append(pts)
         vs.append(np.tile(v0, (len(pts), 1)))
         rs.append(rho)
-    return np.concatenate(xs), np.concatenate(vs), np.concatenate(rs)
+        t0 = block.temperature if block.temperature is not None else fl.initial_temperature
+        ts.append(np.full(len(pts), np.nan if t0 is None else t0))
+    return np.concatenate(xs), np.concatenate(vs), np.concatenate(rs), np.concatenate(ts)

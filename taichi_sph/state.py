@@ -19,9 +19,11 @@ class ParticleState:
     - ``rho``  density [kg/m^3]
     - ``drho`` density rate from the last force evaluation [kg/(m^3 s)]
     - ``p``    pressure from the equation of state [Pa]
+    - ``T``    temperature minus the reference temperature T_ref [K] and ``dTdt`` its rate
+               [K/s] (thermal model only; FluidModel.t_ref)
     """
 
-    def __init__(self, dim: int, capacity: int, real):
+    def __init__(self, dim: int, capacity: int, real, thermal: bool = False):
         self.dim = dim
         self.capacity = capacity
         self.x = ti.Vector.field(dim, real, capacity)
@@ -31,15 +33,21 @@ class ParticleState:
         self.drho = ti.field(real, capacity)
         self.p = ti.field(real, capacity)
         self.n_active = ti.field(ti.i32, ())
-        # fields carried through a reorder; p is recomputed from rho after each sort
+        self.thermal = bool(thermal)
+        # fields carried through a reorder; p is recomputed from rho after each sort, dTdt
+        # is used in the step that computes it
         self.vector_fields = [self.x, self.v, self.a]
         self.scalar_fields = [self.rho, self.drho]
+        if self.thermal:
+            self.T = ti.field(real, capacity)
+            self.dTdt = ti.field(real, capacity)
+            self.scalar_fields.append(self.T)
         self._vec_tmp = ti.Vector.field(dim, real, capacity)
         self._scl_tmp = ti.field(real, capacity)
 
     def bytes_per_particle(self, real_bytes: int) -> int:
         vec = 3 + 1  # x, v, a + scratch
-        scl = 5 + 1  # rho, drho, p, p/rho^2, rho(n+1/2) + scratch
+        scl = 5 + 1 + (2 if self.thermal else 0)  # rho, drho, p, p/rho^2, rho(n+1/2) + scratch (+ T, dT/dt)
         return real_bytes * (vec * self.dim + scl)
 
     @ti.kernel
