@@ -116,12 +116,16 @@ def format_info(info: dict, end_time: float) -> str:
                               f"~{end_time / dt:.0f} steps to t = {end_time:g} s"))
     for name, limit in d.pop("time_step_limits_s").items():
         rows.append((f"  limit {name}", f"{limit:.6g} s"))
-    stiffness, fields = d.pop("wall_stiffness"), d.pop("wall_fields")
+    stiffness, fields, laws = d.pop("wall_stiffness"), d.pop("wall_fields"), d.pop("wall_laws")
     for name, k in stiffness.items():
         f = fields[name]
         rows.append((f"wall {name}", f"K = {k:.6g} {'N/m per m depth' if per_depth else 'N/m'}, "
                                      f"field {f['stored_nodes']} of {f['grid_nodes']} nodes stored "
                                      f"({f['source']}, {f['seconds']:.2g} s)"))
+        rows.append(("", laws[name]))
+    thermal = d.pop("thermal")
+    if thermal is not None:
+        rows.append(("thermal", f"Pr = {thermal['prandtl']:.4g}, alpha = {thermal['diffusivity_m2_s']:.4g} m2/s"))
     mem = d.pop("memory_bytes")
     rows.append(("memory", f"particles {_bytes(mem['particles'])} ({mem['per_particle']} B each), "
                            f"cells {_bytes(mem['cells'])}, walls {_bytes(mem['walls'])}"))

@@ -4,7 +4,8 @@
     DIR/frames/frame_NNNNNN.vtp     particles every output interval (VTK XML PolyData)
     DIR/particles.pvd               VTK collection of the frames with their times
     DIR/probes.csv                  time, probe columns          every history interval
-    DIR/walls.csv                   time, per wall force [N], torque [N m] and contact count
+    DIR/walls.csv                   time, per wall force [N], torque [N m], contact count, heat
+                                    into the fluid [W], mean shear [Pa], u_tau [m/s], y+
     DIR/walls/<wall>_NNNNNN.vtp     with [output] wall_loads: per-face loads every frame
     DIR/walls.pvd                   VTK collection of those
     DIR/summary.json                how the run went, written at its end (also on failure)
@@ -26,6 +27,7 @@ import numpy as np
 from .config import to_toml
 
 FRAME_PATTERN = "frame_{:06d}.vtp"
+WALL_LAW_COLUMNS = ("heat", "shear", "u_tau", "y_plus")  # walls.csv, per wall, after the contacts
 _VTK_TYPES = {np.dtype("<f4"): "Float32", np.dtype("<f8"): "Float64",
               np.dtype("<i4"): "Int32", np.dtype("<i8"): "Int64"}
 
@@ -160,7 +162,8 @@ class RunRecorder:
         self.walls = [w.name for w in sim.config.walls]
         axes = "xyz"[: sim.dim]
         wall_columns = [c for w in self.walls
-                        for c in [f"{w}.f{a}" for a in axes] + [f"{w}.t{a}" for a in "xyz"] + [f"{w}.contacts"]]
+                        for c in [f"{w}.f{a}" for a in axes] + [f"{w}.t{a}" for a in "xyz"] + [f"{w}.contacts"]
+                        + [f"{w}.{q}" for q in WALL_LAW_COLUMNS]]
         self._probes = open(self.out_dir / "probes.csv", "w", newline="")
         self._walls = open(self.out_dir / "walls.csv", "w", newline="")
         for f, cols in ((self._probes, self.probe_columns), (self._walls, wall_columns)):
@@ -179,6 +182,10 @@ class RunRecorder:
             return
         rel = f"frames/{FRAME_PATTERN.format(len(self.frames))}"
         data = {"velocity": sim.velocities(), "pressure": sim.pressures(), "density": sim.densities()}
+        if sim.thermal:
+            data["temperature"] = sim.temperatures()
+        if sim.fluid.no_slip:
+            data["y_plus"] = sim.y_plus()  # NaN away from no-slip walls
         data.update(extra or {})
         write_vtp(self.out_dir / rel, sim.positions(), data)
         self.frames.append((float(sim.time), rel))
@@ -201,9 +208,11 @@ class RunRecorder:
         self._probes.write(",".join([t] + [fmt(values[c]) for c in self.probe_columns]) + "\n")
         self._probes.flush()
         forces, torques, contacts = sim.wall_forces(), sim.wall_torques(), sim.wall_contacts()
+        heat, shear = sim.wall_heat(), sim.wall_shear()
         row = [t]
         for w in self.walls:
             row += [fmt(f) for f in forces[w]] + [fmt(x) for x in torques[w]] + [str(contacts[w])]
+            row += [fmt(heat[w]), fmt(shear[w]["shear"]), fmt(shear[w]["u_tau"]), fmt(shear[w]["y_plus"])]
         self._walls.write(",".join(row) + "\n")
         self._walls.flush()
 

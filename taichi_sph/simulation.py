@@ -41,8 +41,10 @@ RUNTIME_KEYS = {
     ("method", "delta_sph"), ("method", "artificial_viscosity"), ("method", "time_step_factor"),
     ("method", "fixed_time_step"),
     ("walls", "stiffness_factor"), ("walls", "damping_factor"), ("walls", "normal_distance_factor"),
-    ("walls", "tangential_distance_factor"),
+    ("walls", "tangential_distance_factor"), ("walls", "temperature"),
+    ("fluid", "specific_heat"), ("fluid", "thermal_conductivity"),
 }
+STATIC_LIMITS = ("viscous", "wall_contact", "wall_shear", "thermal")  # time-step limits fixed during a run
 
 
 class SimulationError(RuntimeError):
@@ -78,9 +80,10 @@ class Simulation:
         real = backend.real_dtype()
         voxelise_walls(self.wall_geometry, reach, cache_dir=wall_cache)
         surfaces = [(sf, k) for k, wg in enumerate(self.wall_geometry) for sf in wg.surfaces]
-        x0, v0, rho0 = seed(cfg, self.wall_geometry, self.warnings)
+        x0, v0, rho0, temp0 = seed(cfg, self.wall_geometry, self.warnings)
         self.n_initial = len(x0)
-        self.state = ParticleState(dim, self.n_initial, real)
+        self.thermal = bool(cfg.thermal.enabled)
+        self.state = ParticleState(dim, self.n_initial, real, thermal=self.thermal)
         # on the CPU a stable (serial) binning pass costs ~2 % and makes runs repeatable
         self.grid = CellGrid(dim, cfg.domain.min, cfg.domain.max, self.kernel.radius,
                              cfg.domain.periodic, self.n_initial, stable=self.backend in ("x64", "arm64"))
@@ -92,18 +95,21 @@ class Simulation:
                                 walls=self.walls, real=real, rho0=cfg.fluid.density, mass=self.mass,
                                 element_size=s0, eos=cfg.fluid.equation_of_state,
                                 tait_exponent=cfg.fluid.tait_exponent, fluid=cfg.fluid,
-                                method=cfg.method, wall_configs=cfg.walls,
+                                method=cfg.method, wall_configs=cfg.walls, thermal=cfg.thermal,
                                 snapshot_size=(SNAPSHOT_CONTACTS_PER_ELEMENT * self.n_initial
                                                if cfg.output.wall_loads and cfg.walls else 0),
                                 surface_boxes=[None if self.wall_geometry[k].moving else (sf.lo, sf.hi)
                                                for sf, k in surfaces])
         self.stepper = Stepper(self.fluid, self.grid, self.state)
-        self.probes = ProbeSet(dim, cfg.probes, self.state, self.grid, self.kernel, self.mass, real)
+        self.probes = ProbeSet(dim, cfg.probes, self.state, self.grid, self.kernel, self.mass, real,
+                               t_ref=self.fluid.t_ref)
 
         npr = backend.numpy_real()
         self.state.x.from_numpy(x0.astype(npr))
         self.state.v.from_numpy(v0.astype(npr))
         self.state.rho.from_numpy(rho0.astype(npr))
+        if self.thermal:
+            self.state.T.from_numpy((temp0 - self.fluid.t_ref).astype(npr))
         self.state.n_active[None] = self.n_initial
 
         self.time = 0.0  # simulated time [s]
@@ -111,6 +117,7 @@ class Simulation:
         self._apply_poses(0.0, force=True)
         self._update_static_limit()
         self._warn_about_steps()
+        self._warn_about_unused()
         self.grid.rebuild(self.state)
         self.fluid.compute_density_rate()
         self.fluid.compute_acceleration()
@@ -127,17 +134,35 @@ class Simulation:
         ref = np.zeros((nw, dim))
         for k, m in enumerate(self.motions):
             if m is not None:
-                rot[k], trans[k] = m.pose(t)
+                sliding = self.wall_geometry[k].sliding  # a sliding plane stays where it is
+                if not sliding:
+                    rot[k], trans[k] = m.pose(t)
                 lin[k], spin[k] = m.velocity_field(t)
-                ref[k] = m.reference_point(t)
+                ref[k] = m.reference_point(0.0 if sliding else t)
         return rot, trans, lin, spin, ref
 
     def _apply_poses(self, t: float, force: bool = False) -> None:
         if not (force or self.walls.moving):
             return
-        rot, trans, lin, spin, ref = self.wall_poses(t)
+        poses = self.wall_poses(t)
+        last = getattr(self, "_last_poses", None)
+        if not force and last is not None and all(np.array_equal(a, b) for a, b in zip(poses, last)):
+            return  # e.g. planes sliding at a constant speed: nothing to send to the device
+        rot, trans, lin, spin, ref = poses
         self.walls.set_poses(rot, trans, lin, spin)
         self.fluid.wall_ref.from_numpy(ref.astype(backend.numpy_real()))
+        self._last_poses = poses
+
+    def _warn_about_unused(self):
+        cfg = self.config
+        if cfg.thermal.enabled:
+            return
+        where = [f"[[walls]] '{w.name}' thermal_boundary_type" for w in cfg.walls
+                 if w.thermal_boundary_type != "adiabatic"]
+        where += [f"[[fluid_blocks]] #{k + 1} temperature" for k, b in enumerate(cfg.fluid_blocks)
+                  if b.temperature is not None]
+        if where:
+            self.warnings.append(f"{cfg.source}: {', '.join(where)}: no effect while [thermal] enabled is false")
 
     def _warn_about_steps(self):
         cfg = self.config
@@ -176,8 +201,7 @@ class Simulation:
     # --- stepping -----------------------------------------------------------------
     def _update_static_limit(self):
         lim = self.fluid.time_step_limits(self.config.method.time_step_factor, 0.0, 0.0, self.config.walls)
-        self._static_limit = min(v for k, v in lim.items() if k in ("viscous", "wall_contact")) \
-            if any(k in lim for k in ("viscous", "wall_contact")) else math.inf
+        self._static_limit = min([v for k, v in lim.items() if k in STATIC_LIMITS], default=math.inf)
 
     def _next_dt(self) -> float:
         m = self.config.method
@@ -324,8 +348,53 @@ class Simulation:
         return out
 
     def wall_contacts(self) -> dict:
+        """{wall name: elements within the normal spring's reach h_n} of the last step."""
         c = self.fluid.wall_contacts.to_numpy()
         return {w.name: int(c[k]) for k, w in enumerate(self.config.walls)}
+
+    def wall_heat(self) -> dict:
+        """{wall name: heat rate into the fluid [W] (2D: W per m depth)} of the last step
+        (0 without the thermal model or for an adiabatic wall)."""
+        q = self.fluid.wall_heat.to_numpy()
+        return {w.name: float(q[k]) if self.thermal else 0.0 for k, w in enumerate(self.config.walls)}
+
+    def wall_shear(self) -> dict:
+        """{wall name: {"shear": mean wall shear stress [Pa], "u_tau": mean friction velocity
+        [m/s], "y_plus": mean y+, "contacts": elements in shear contact}} of the last step,
+        means over the elements within h_t of the wall. A free-slip wall has shear 0 and
+        u_tau, y+ NaN; a no-slip wall without contacts NaN for all three."""
+        fl = self.fluid
+        n = fl.wall_shear_contacts.to_numpy()
+        sums = [fl.wall_shear_sum.to_numpy(), fl.wall_utau_sum.to_numpy(), fl.wall_yplus_sum.to_numpy()]
+        out = {}
+        for k, w in enumerate(self.config.walls):
+            if w.boundary_type == "free_slip":
+                out[w.name] = {"shear": 0.0, "u_tau": math.nan, "y_plus": math.nan, "contacts": 0}
+            elif n[k] == 0:
+                out[w.name] = {"shear": math.nan, "u_tau": math.nan, "y_plus": math.nan, "contacts": 0}
+            else:
+                out[w.name] = {"shear": float(sums[0][k] / n[k]), "u_tau": float(sums[1][k] / n[k]),
+                               "y_plus": float(sums[2][k] / n[k]), "contacts": int(n[k])}
+        return out
+
+    def temperatures(self) -> np.ndarray:
+        """(N,) temperatures [K] (thermal model only)."""
+        if not self.thermal:
+            raise RuntimeError(f"{self.config.source}: temperatures need [thermal] enabled = true")
+        return self.state.to_numpy("T").astype(float) + self.fluid.t_ref
+
+    def thermal_energy(self) -> float:
+        """sum m c_p T over the live elements [J] (2D: J per m depth)."""
+        return float(self.mass * self.config.fluid.specific_heat * np.sum(self.temperatures().astype(float)))
+
+    def y_plus(self) -> np.ndarray:
+        """(N,) y+ of each element's nearest no-slip wall contact of the last step, NaN for
+        elements touching none (all NaN when every wall is free slip)."""
+        if not self.fluid.no_slip:
+            return np.full(self.n_particles, np.nan)
+        y = self.fluid.y_plus.to_numpy()[: self.n_particles].astype(float)
+        y[y < 0] = np.nan
+        return y
 
     def probe_values(self) -> dict:
         return self.probes.sample()
@@ -362,6 +431,8 @@ class Simulation:
             "fixed_time_step": cfg.method.fixed_time_step is not None,
             "wall_stiffness": k_walls,
             "wall_fields": {w.name: w.field_report() for w in self.wall_geometry},
+            "wall_laws": {w.name: self._wall_law_text(w) for w in cfg.walls},
+            "thermal": self._thermal_info(),
             "memory_bytes": {
                 "particles": particle_bytes * self.n_initial,
                 "per_particle": particle_bytes,
@@ -369,6 +440,34 @@ class Simulation:
                 "walls": self.walls.bytes(real_bytes),
             },
         }
+
+    def _wall_law_text(self, w) -> str:
+        text = w.boundary_type
+        if w.boundary_type == "no_slip_turbulent":
+            text += f" (kappa {w.kappa:g}, E {w.log_law_e:g}, y+_v {w.viscous_sublayer_y_plus:g}"
+            text += f", k_s {w.roughness:g} m)" if w.roughness > 0 else ", smooth)"
+        if self.thermal and w.thermal_boundary_type == "fixed_temperature":
+            text += f", fixed temperature {w.temperature:g} K"
+            if w.boundary_type == "no_slip_turbulent":
+                from .walls.wall_laws import p_function
+
+                k = list(self.config.walls).index(w)
+                text += (f" (Pr_w {w.wall_prandtl_number:g}, P = {p_function(self._prandtl(), w.wall_prandtl_number, w.kappa):.4g}, "
+                         f"y+_T = {float(self.fluid.wall_ypt[k]):.4g})")
+        elif self.thermal:
+            text += ", adiabatic"
+        return text
+
+    def _prandtl(self) -> float:
+        fl = self.config.fluid
+        return fl.viscosity * fl.specific_heat / fl.thermal_conductivity
+
+    def _thermal_info(self):
+        """None without the thermal model, else Pr and the thermal diffusivity [m2/s]."""
+        if not self.thermal:
+            return None
+        fl = self.config.fluid
+        return {"prandtl": self._prandtl(), "diffusivity_m2_s": fl.thermal_conductivity / (fl.density * fl.specific_heat)}
 
     def wall_stiffness(self, name: str) -> float:
         """K of eq. (2-50) at the reference density [N/m (3D), N/m per m (2D)]."""
