@@ -109,12 +109,15 @@ def test_probe_history(run):
 def test_wall_history(run):
     out, _, _, (forces, contacts, _) = run
     header, rows = _csv(out / "walls.csv")
-    assert header == ["time", "tank.fx", "tank.fy", "tank.tx", "tank.ty", "tank.tz", "tank.contacts"]
+    assert header == ["time", "tank.fx", "tank.fy", "tank.tx", "tank.ty", "tank.tz", "tank.contacts",
+                      "tank.heat", "tank.shear", "tank.u_tau", "tank.y_plus"]
     assert len(rows) == 5
     last = rows[-1]
     np.testing.assert_allclose([float(last[1]), float(last[2])], forces["tank"], rtol=1e-6, atol=1e-6)
     assert float(last[3]) == float(last[4]) == 0.0  # in-plane forces: torque about z only
     assert int(last[6]) == contacts["tank"]
+    # a free-slip wall without the thermal model: no heat, no shear, no friction velocity
+    assert float(last[7]) == 0.0 and float(last[8]) == 0.0 and last[9] == last[10] == "nan"
 
 
 def test_summary(run):

@@ -2,9 +2,12 @@
 
 u_x(y, t) = U exp(-nu k^2 t) sin(k y) in a doubly periodic box (exact for the
 incompressible Navier-Stokes equations); the SPH amplitude after 0.2 s must decay by
-the exact factor exp(-nu k^2 t) = 0.821 within 2 %.  Measured: wendland 0.827 (+0.7 %),
-wendland with the linear EOS 0.827, quintic 0.822 (+0.2 %), cubic 0.764 (-7 %, a known
-defect, marked xfail).
+the exact factor exp(-nu k^2 t) = 0.8209 within 0.5 %.  The pair sum is divided by its
+second moment on the initial lattice (FluidModel.diffusion_scale; Wendland 2D: 0.963).
+Measured: wendland 0.8208 (-0.003 %), wendland with the linear EOS 0.8208, quintic 0.8211
+(+0.03 %); before that scale wendland gave 0.827 (+0.7 %, i.e. 3.6 % too little viscosity).
+Cubic 0.764 (-7 %, a known defect that the scale does not touch, its moment being 0.9998;
+marked xfail).
 """
 
 import numpy as np
@@ -46,4 +49,4 @@ def test_shear_wave_decays_at_the_viscous_rate(kernel, eos):
     a0 = amplitude()
     sim.run(until=T_END)
     exact = np.exp(-MU / RHO * k ** 2 * T_END)
-    assert amplitude() / a0 == pytest.approx(exact, rel=0.02)
+    assert amplitude() / a0 == pytest.approx(exact, rel=0.005)

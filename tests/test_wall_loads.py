@@ -275,8 +275,8 @@ def test_2d_maps_are_face_loads_of_the_contacts(run2d):
 
 def test_2d_walls_csv_has_torque_columns(run2d):
     head, rows = _csv(run2d["out"] / "walls.csv")
-    assert head == ["time", "tank.fx", "tank.fy", "tank.tx", "tank.ty", "tank.tz", "tank.contacts"]
-    assert len(rows) == 5 and np.isfinite(rows).all()  # t = 0, 0.005, ..., 0.02
+    assert head[:7] == ["time", "tank.fx", "tank.fy", "tank.tx", "tank.ty", "tank.tz", "tank.contacts"]
+    assert len(rows) == 5 and np.isfinite(rows[:, :7]).all()  # t = 0, 0.005, ..., 0.02 (u_tau, y+: nan, free slip)
     np.testing.assert_allclose(rows[:, 0], [0.0, 0.005, 0.01, 0.015, 0.02], atol=1e-12)
     tx, ty, tz = (head.index(f"tank.t{a}") for a in "xyz")
     assert not rows[:, tx].any() and not rows[:, ty].any()  # 2D: only the z torque

@@ -433,10 +433,21 @@ def test_schema_markdown_marks_shape_keys_and_defaults():
     assert "table" in row["motion"]
 
 
-def test_a_moving_plane_is_refused():
-    """A plane's field covers the domain only: sliding along itself it would leave it."""
+@pytest.mark.parametrize("motion", [
+    {"type": "translation", "velocity": [0.1, 0.1]},  # leaves its plane
+    {"type": "oscillation", "amplitude": 0.01, "frequency": 1.0, "direction": [0.0, 1.0]},
+    {"type": "rotation", "center": [0.0, 0.1], "angular_velocity": 1.0},  # a line cannot turn in place in 2D
+], ids=["translation-off-plane", "oscillation-normal", "rotation-2d"])
+def test_a_plane_moving_off_itself_is_refused(motion):
+    """A plane's field covers the domain only: it may slide along itself, nothing else."""
+    raw = _with_wall(TINY_CASE, {"name": "p", "shape": "plane", "point": [0.0, 0.1], "normal": [0.0, 1.0],
+                                 "motion": motion})
+    with pytest.raises(CaseError, match=r"^walls_case\.toml: \[\[walls\]\] #2 \('p'\) motion: expected a motion "
+                                        r"that slides the plane along itself"):
+        validate(raw, SRC, BOUNDARIES)
+
+
+def test_a_plane_may_slide_along_itself():
     raw = _with_wall(TINY_CASE, {"name": "p", "shape": "plane", "point": [0.0, 0.1], "normal": [0.0, 1.0],
                                  "motion": {"type": "translation", "velocity": [0.1, 0.0]}})
-    with pytest.raises(CaseError, match=r"^walls_case\.toml: \[\[walls\]\] #2 \('p'\) motion: expected no motion "
-                                        r"on a plane"):
-        validate(raw, SRC, BOUNDARIES)
+    assert validate(raw, SRC, BOUNDARIES).walls[1].motion.type == "translation"
