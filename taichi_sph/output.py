@@ -8,6 +8,9 @@
                                     into the fluid [W], mean shear [Pa], u_tau [m/s], y+
     DIR/walls/<wall>_NNNNNN.vtp     with [output] wall_loads: per-face loads every frame
     DIR/walls.pvd                   VTK collection of those
+    DIR/geometry/<wall>.vtp         each wall's surface in its own frame (pose at t = 0 not applied)
+    DIR/geometry/walls.json         the walls: name, file, fluid side, closed container or not, moving
+    DIR/wall_poses.csv              per frame: frame, time, per wall rotation (3x3) and translation
     DIR/summary.json                how the run went, written at its end (also on failure)
 
 Units are SI throughout; in 2D forces are per metre of depth [N/m] and masses [kg/m].
@@ -146,7 +149,9 @@ class RunRecorder:
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         for old in [*self.out_dir.glob("frames/frame_*.vtp"), *self.out_dir.glob("particles.pvd"),
-                    *self.out_dir.glob("walls/*.vtp"), *self.out_dir.glob("walls.pvd")]:
+                    *self.out_dir.glob("walls/*.vtp"), *self.out_dir.glob("walls.pvd"),
+                    *self.out_dir.glob("geometry/*.vtp"), *self.out_dir.glob("geometry/walls.json"),
+                    *self.out_dir.glob("wall_poses.csv")]:
             old.unlink()
         self.frames_on = bool(sim.config.output.frames)
         if self.frames_on:
@@ -157,6 +162,9 @@ class RunRecorder:
             (self.out_dir / "walls").mkdir(exist_ok=True)
         self.load_frames: list[tuple[float, str, int]] = []
         (self.out_dir / "case.toml").write_text(to_toml(_absolute_paths(sim.config)))
+        self._poses = None
+        if sim.config.walls:
+            self.write_geometry(sim)
 
         self.probe_columns = sim.probes.columns()
         self.walls = [w.name for w in sim.config.walls]
@@ -169,6 +177,36 @@ class RunRecorder:
         for f, cols in ((self._probes, self.probe_columns), (self._walls, wall_columns)):
             f.write(",".join(["time"] + cols) + "\n")
             f.flush()
+
+    def write_geometry(self, sim) -> None:
+        """``geometry/<wall>.vtp`` and ``geometry/walls.json`` (for renderers), and the header of
+        ``wall_poses.csv``, whose rows say where each wall is in each frame."""
+        geo = self.out_dir / "geometry"
+        geo.mkdir(exist_ok=True)
+        entries = []
+        for w, wg, (points, cells) in zip(sim.config.walls, sim.wall_geometry, sim.wall_outlines().values()):
+            rel = f"geometry/{w.name}.vtp"
+            write_surface_vtp(self.out_dir / rel, points, cells, {})
+            entries.append({"name": w.name, "file": rel, "shape": w.shape, "fluid_side": wg.side,
+                            "closed_container": wg.side == "inside", "moving": w.motion is not None})
+        atomic_write(geo / "walls.json", (json.dumps({"dimension": sim.dim, "walls": entries}, indent=2) + "\n").encode())
+        cols = ["frame", "time"] + [f"{w.name}.{c}" for w in sim.config.walls
+                                    for c in [f"r{i}{j}" for i in range(3) for j in range(3)] + ["x", "y", "z"]]
+        self._poses = open(self.out_dir / "wall_poses.csv", "w", newline="")
+        self._poses.write(",".join(cols) + "\n")
+        self._poses.flush()
+
+    def _write_pose_row(self, sim, frame: int) -> None:
+        rot, trans, _, _, _ = sim.wall_poses(sim.time)
+        row = [str(frame), fmt(sim.time)]
+        for k in range(len(sim.config.walls)):
+            r3 = np.eye(3)
+            r3[: sim.dim, : sim.dim] = rot[k]
+            t3 = np.zeros(3)
+            t3[: sim.dim] = trans[k]
+            row += [fmt(x) for x in r3.ravel()] + [fmt(x) for x in t3]
+        self._poses.write(",".join(row) + "\n")
+        self._poses.flush()
 
     def write_frame(self, sim, extra: dict | None = None) -> None:
         """Write the particles of `sim` now, and rewrite ``particles.pvd``.
@@ -188,6 +226,8 @@ class RunRecorder:
             data["y_plus"] = sim.y_plus()  # NaN away from no-slip walls
         data.update(extra or {})
         write_vtp(self.out_dir / rel, sim.positions(), data)
+        if self._poses is not None:
+            self._write_pose_row(sim, len(self.frames))
         self.frames.append((float(sim.time), rel))
         write_pvd(self.out_dir / "particles.pvd", self.frames)
 
@@ -251,6 +291,8 @@ class RunRecorder:
     def close(self) -> None:
         self._probes.close()
         self._walls.close()
+        if self._poses is not None:
+            self._poses.close()
 
     def __enter__(self):
         return self

@@ -333,10 +333,9 @@ class Simulation:
         force = self.fluid.snap_force.to_numpy()[:m].astype(float)
         rot, trans, _, _, _ = self.wall_poses(self.time)
         out = {}
+        outlines = self.wall_outlines()
         for k, wg in enumerate(self.wall_geometry):
-            if k not in self._outlines:
-                self._outlines[k] = outline(wg, self.dim, self.config.domain.min, self.config.domain.max)
-            pts0, cells = self._outlines[k]
+            pts0, cells = outlines[wg.name]
             sel = wall == k
             # into the wall's frame at t = 0, where its outline lives
             p0 = (point[sel] - trans[k]) @ rot[k]
@@ -345,6 +344,17 @@ class Simulation:
             loads = face_loads(pts0, cells, p0, n0, f0)
             loads = {name: (v @ rot[k].T if v.ndim == 2 else v) for name, v in loads.items()}
             out[wg.name] = {"points": pts0 @ rot[k].T + trans[k], "cells": cells, **loads}
+        return out
+
+    def wall_outlines(self) -> dict:
+        """{wall name: (points (P, D) [m], cells (F, 3) triangles | (F, 2) segments in 2D)}: each
+        wall's surface (its mesh, or the primitive tessellated; a plane clipped to the domain)
+        in the wall's own frame, i.e. where it stands at t = 0 before its motion's pose."""
+        out = {}
+        for k, wg in enumerate(self.wall_geometry):
+            if k not in self._outlines:
+                self._outlines[k] = outline(wg, self.dim, self.config.domain.min, self.config.domain.max)
+            out[wg.name] = self._outlines[k]
         return out
 
     def wall_contacts(self) -> dict:

@@ -202,3 +202,23 @@ def test_frames_off_and_stale_frames_removed(run, sim, monkeypatch, tmp_path):
     assert summary["stopped"] == "end_time" and summary["frames"] == 0
     assert not list((tmp_path / "frames").iterdir()) and not (tmp_path / "particles.pvd").exists()
     assert len(_csv(tmp_path / "probes.csv")[1]) == 2  # start and end
+
+
+def test_wall_geometry_and_poses_for_renderers(run):
+    """geometry/walls.json lists each wall with its surface file; the tank's outline is its
+    four sides (2D segments); wall_poses.csv has one row per frame, the identity for a wall
+    that stands still."""
+    out, *_ = run
+    meta = json.loads((out / "geometry" / "walls.json").read_text())
+    assert meta["dimension"] == 2
+    assert meta["walls"] == [{"name": "tank", "file": "geometry/tank.vtp", "shape": "box", "fluid_side": "inside",
+                              "closed_container": True, "moving": False}]
+    surf = pv.read(out / "geometry" / "tank.vtp")
+    assert surf.n_lines == 4
+    np.testing.assert_allclose(surf.bounds[:4], [0.0, 0.4, 0.0, 0.4], atol=1e-12)
+    header, rows = _csv(out / "wall_poses.csv")
+    assert header[:2] == ["frame", "time"] and len(header) == 2 + 12
+    frames = list(ET.parse(out / "particles.pvd").getroot().iter("DataSet"))
+    assert [int(r[0]) for r in rows] == list(range(len(frames)))
+    np.testing.assert_allclose([float(r[1]) for r in rows], [float(f.get("timestep")) for f in frames], atol=1e-9)
+    np.testing.assert_array_equal(np.array(rows, float)[:, 2:], np.tile(np.r_[np.eye(3).ravel(), 0, 0, 0], (len(rows), 1)))
