@@ -21,13 +21,60 @@ PRECISIONS = ("f32", "f64")
 _current: dict = {"arch": None, "precision": None, "resolved": None, "generation": 0, "profiler": False}
 
 
+VK_CPU_DEVICE = 4  # VkPhysicalDeviceType of a software rasteriser (lavapipe, SwiftShader)
+
+
+def vulkan_device_types() -> list[int] | None:
+    """VkPhysicalDeviceType of every Vulkan device (1 integrated, 2 discrete, 3 virtual GPU,
+    4 CPU), asked of the Vulkan loader directly; None when there is no loader or it fails."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("vulkan")
+    if name is None:
+        return None
+    try:
+        vk = ctypes.CDLL(name)
+
+        class InstanceInfo(ctypes.Structure):  # VkInstanceCreateInfo
+            _fields_ = [("sType", ctypes.c_int), ("pNext", ctypes.c_void_p), ("flags", ctypes.c_uint32),
+                        ("pApplicationInfo", ctypes.c_void_p), ("enabledLayerCount", ctypes.c_uint32),
+                        ("ppEnabledLayerNames", ctypes.c_void_p), ("enabledExtensionCount", ctypes.c_uint32),
+                        ("ppEnabledExtensionNames", ctypes.c_void_p)]
+
+        info = InstanceInfo(1, None, 0, None, 0, None, 0, None)  # 1: VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO
+        instance = ctypes.c_void_p()
+        if vk.vkCreateInstance(ctypes.byref(info), None, ctypes.byref(instance)) != 0:
+            return None
+        try:
+            count = ctypes.c_uint32(0)
+            vk.vkEnumeratePhysicalDevices(instance, ctypes.byref(count), None)
+            devices = (ctypes.c_void_p * count.value)()
+            vk.vkEnumeratePhysicalDevices(instance, ctypes.byref(count), devices)
+            types = []
+            for dev in devices[: count.value]:
+                props = (ctypes.c_uint32 * 1024)()  # VkPhysicalDeviceProperties fits in 4 KiB
+                vk.vkGetPhysicalDeviceProperties(ctypes.c_void_p(dev), props)
+                types.append(int(props[4]))  # apiVersion, driverVersion, vendorID, deviceID, deviceType
+            return types
+        finally:
+            vk.vkDestroyInstance(instance, None)
+    except (OSError, AttributeError):
+        return None
+
+
 def _resolve_gpu() -> object | None:
-    """The first GPU backend this Taichi build supports, or None."""
+    """The first GPU backend this Taichi build supports, or None.  Vulkan counts only with a
+    hardware device: Mesa's software rasteriser (lavapipe) is slower than the CPU backend."""
     from taichi.lang.misc import is_arch_supported
 
     ti.set_logging_level(ti.ERROR)  # a missing driver is the expected answer, not a warning
     for arch in (ti.cuda, ti.metal, ti.vulkan):
         try:
+            if arch == ti.vulkan:
+                types = vulkan_device_types()
+                if types is not None and all(t == VK_CPU_DEVICE for t in types):
+                    continue
             if is_arch_supported(arch):
                 return arch
         except Exception:  # a backend that cannot even be queried is unavailable

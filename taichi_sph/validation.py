@@ -4,7 +4,7 @@
     python -m taichi_sph.validation runs/hydrostatic_tank_2d
     python -m taichi_sph.validation runs/poiseuille_2d          (also couette_2d)
     python -m taichi_sph.validation runs/turbulent_channel_2d
-    python -m taichi_sph.validation runs/heated_plate_2d
+    python -m taichi_sph.validation runs/heated_plate_2d       (also heated_channel_2d)
 
 reads a finished run directory (frames, probes.csv, walls.csv, summary.json) and prints
 how far the run is from the reference.  The same functions serve the tests.
@@ -329,6 +329,31 @@ def compare_heated_plate(run_dir) -> dict:
             "profile_error": float(np.max(np.abs(data["temperature"] - linear)) / d_t)}
 
 
+def compare_heat_balance(run_dir) -> dict:
+    """Energy balance of a finished thermal run: the rise of sum m c_p T between the first and
+    the last frame against the walls' heat rates of walls.csv integrated over that time
+    (trapezoid over the history rows, so the history interval must resolve the heat rate)."""
+    from .config import load
+
+    run_dir = Path(run_dir)
+    case = load(run_dir / "case.toml")
+    if not case.thermal.enabled:
+        raise ValueError(f"{case.source}: expected a run with [thermal] enabled = true")
+    frames = list(_frame_data(run_dir, "temperature"))
+    if len(frames) < 2:
+        raise ValueError(f"{run_dir}: fewer than 2 frames: run the case to its end time")
+    mass = case.fluid.density * case.method.element_size ** case.case.dimension
+    energy = [mass * case.fluid.specific_heat * float(np.sum(d["temperature"].astype(float))) for _, _, d in frames]
+    t0, t1 = frames[0][0], frames[-1][0]
+    rows = [r for r in _read_rows(run_dir / "walls.csv") if t0 - 1e-12 <= r["time"] <= t1 + 1e-12]
+    t = np.array([r["time"] for r in rows])
+    heat = {w.name: float(np.trapezoid([r[f"{w.name}.heat"] for r in rows], t)) for w in case.walls}
+    total = sum(heat.values())
+    rise = energy[-1] - energy[0]
+    return {"window": (t0, t1), "rise": rise, "heat": heat, "heat_total": total,
+            "rise_over_heat": rise / total if total else float("nan")}
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
@@ -396,6 +421,13 @@ def _report(run_dir: Path, summary: dict) -> int:
         print(f"  heat in {r['heat_in']:.5g} W/m, out {r['heat_out']:.5g} W/m (in/out {r['in_over_out']:.5f}); "
               f"Fourier k dT/L x length = {r['fourier']:.5g} W/m ({100 * (r['in_over_fourier'] - 1):+.2f} %)")
         print(f"  temperatures vs the linear profile: max deviation {100 * r['profile_error']:.2f} % of dT")
+    elif summary["case"].startswith("heated_channel_2d"):
+        r = compare_heat_balance(run_dir)
+        print(f"Energy balance over {r['window'][0]:g} s <= t <= {r['window'][1]:g} s:")
+        for name, q in r["heat"].items():
+            print(f"  heat through {name}: {q:.6g} J/m")
+        print(f"  rise of sum m c_p T: {r['rise']:.6g} J/m = {r['rise_over_heat']:.5f} of the heat in "
+              f"({100 * (r['rise_over_heat'] - 1):+.2f} %)")
     else:
         print(f"no reference data for case {summary['case']!r}")
         return 2

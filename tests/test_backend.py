@@ -36,3 +36,14 @@ def test_simulations_one_after_another_and_reinit():
 def test_unknown_arch_is_rejected():
     with pytest.raises(ValueError, match="arch"):
         backend.init("tpu")
+
+
+def test_auto_never_picks_a_software_vulkan():
+    """Mesa's lavapipe is a Vulkan device of type CPU: slower than the CPU backend (measured
+    here: 55 ms per step of a 100-element case against 1 ms), so `auto` and `gpu` skip it."""
+    import taichi as ti
+
+    types = backend.vulkan_device_types()
+    if not types or any(t != backend.VK_CPU_DEVICE for t in types):
+        pytest.skip(f"needs a machine whose only Vulkan devices are software ones (device types: {types})")
+    assert backend._resolve_gpu() != ti.vulkan

@@ -425,3 +425,20 @@ def test_heated_plate_case_validates(tmp_path):
     assert r["in_over_fourier"] == pytest.approx(1.0, rel=0.03)
     assert r["profile_error"] < 0.02
     assert main([str(tmp_path)]) == 0
+
+
+def test_heated_channel_case_validates(tmp_path):
+    """cases/heated_channel_2d.toml for 0.2 s through the runner, checked by `taichi-sph
+    validate`: the rise of sum m c_p T between the first and last frame equals the bottom
+    wall's heat integrated over walls.csv (history every 0.01 s) within 1e-3."""
+    from taichi_sph.config import load
+    from taichi_sph.runner import run_case
+    from taichi_sph.validation import compare_heat_balance, main
+
+    overrides = ["case.end_time=0.2", "case.output_interval=0.1", "case.history_interval=0.01"]
+    sim = Simulation(load(ROOT / "cases/heated_channel_2d.toml", overrides), arch="cpu")
+    assert run_case(sim, tmp_path)["stopped"] == "end_time"
+    r = compare_heat_balance(tmp_path)
+    assert r["heat"]["top"] == 0.0 and r["heat"]["bottom"] > 0.0
+    assert r["rise_over_heat"] == pytest.approx(1.0, rel=1e-3)
+    assert main([str(tmp_path)]) == 0
