@@ -2,8 +2,11 @@
 
     taichi-sph run CASE.toml [--out DIR] [--arch auto|cpu|gpu] [--precision f32|f64]
                              [--end-time T] [--set section.key=value]... [--quiet]
+                             [--render [FILE|DIR]] [--gui [FIELD]]
     taichi-sph info CASE.toml [--arch ...] [--precision ...] [--set section.key=value]...
     taichi-sph validate RUN_DIR
+    taichi-sph render RUN_DIR [--field F] [--out FILE|DIR] [--fps N] [--size WxH] [--camera C]
+                              [--clim LO,HI] [--frame N] [--walls-field pressure|shear] [--quiet]
     taichi-sph schema
 
 Exit status: 0 success; 2 bad input (the case file, an override or the command line),
@@ -18,6 +21,7 @@ import argparse
 import contextlib
 import os
 import sys
+import warnings
 from pathlib import Path
 
 from .config import BackendUnavailable, CaseError, load
@@ -48,6 +52,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", metavar="DIR", help="output directory (default runs/<case name>)")
     run.add_argument("--end-time", type=float, metavar="T", help="simulated end time [s] (overrides case.end_time)")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
+    run.add_argument("--render", nargs="?", const="", metavar="FILE|DIR",
+                     help="when the run ends, render its animation (default OUT/animation.mp4; see render)")
+    run.add_argument("--render-field", default="speed", metavar="FIELD", help="field of --render (default speed)")
     run.set_defaults(func=_cmd_run)
 
     info = sub.add_parser("info", help="print the derived numbers of a case without running it")
@@ -57,6 +64,27 @@ def _parser() -> argparse.ArgumentParser:
     validate = sub.add_parser("validate", help="compare a finished validation run with its reference data")
     validate.add_argument("run_dir", metavar="RUN_DIR", help="output directory of a run")
     validate.set_defaults(func=_cmd_validate)
+
+    render = sub.add_parser("render", help="draw a finished run: a video, a GIF, PNGs or a still (offscreen)")
+    render.add_argument("run_dir", metavar="RUN_DIR", help="output directory of a run")
+    render.add_argument("--field", default="speed",
+                        help="colour by speed [m/s] (default), pressure [Pa], density [kg/m3], temperature [K], "
+                             "y_plus or any other point array of the frames")
+    render.add_argument("--out", metavar="FILE|DIR",
+                        help="FILE.mp4 (default RUN_DIR/animation.mp4), FILE.gif, FILE.png (one still, see "
+                             "--frame) or a directory for frame_NNNNNN.png")
+    render.add_argument("--fps", type=float, help="frames per second (default: real time, clamped to 5..30)")
+    render.add_argument("--size", default="1280x720", metavar="WxH", help="picture size in pixels (default 1280x720)")
+    render.add_argument("--camera", help="xy, xz, yz or iso (3D default; 2D: xy only), or "
+                                         "'px,py,pz;fx,fy,fz;ux,uy,uz' (position; focal point; view up)")
+    render.add_argument("--clim", metavar="LO,HI",
+                        help="fixed colour range in the field's unit (default: 1st-99th percentile of all frames)")
+    render.add_argument("--frame", type=int, metavar="N",
+                        help="the frame of a .png still (negative counts from the end; default -1)")
+    render.add_argument("--walls-field", choices=("pressure", "shear"),
+                        help="colour the walls by their loads [Pa] (a run with [output] wall_loads = true)")
+    render.add_argument("--quiet", action="store_true", help="no progress bar and no output path on stdout")
+    render.set_defaults(func=_cmd_render)
 
     schema = sub.add_parser("schema", help="print the case-file reference (Markdown)")
     schema.set_defaults(func=_cmd_schema)
@@ -178,6 +206,8 @@ def _cmd_run(args) -> int:
     if summary["stopped"] != "end_time":
         _error(f"run stopped ({summary['stopped']}): {summary['message']} (files so far in {out})")
         return 1
+    if args.render is not None:
+        return _render(out, field=args.render_field, out=args.render or None, quiet=args.quiet)
     return 0
 
 
@@ -195,6 +225,48 @@ def _cmd_validate(args) -> int:
     if not (run_dir / "summary.json").is_file():
         raise CaseError(f"{run_dir}: not a run directory (no summary.json)")
     return validate_main([str(run_dir)])
+
+
+def _render_progress(stream=None):
+    """A callback(done, total) for render_run: one redrawn line on a terminal, else every 10 %."""
+    stream = stream if stream is not None else sys.stderr
+    tty = stream.isatty()
+
+    def bar(done: int, total: int) -> None:
+        if tty:
+            filled = 20 * done // total
+            stream.write(f"\r[{'#' * filled}{'-' * (20 - filled)}] frame {done} / {total}"
+                         + ("\n" if done == total else ""))
+        elif done == total or 10 * done // total != 10 * (done - 1) // total:
+            stream.write(f"rendered {done} / {total} frames\n")
+        stream.flush()
+
+    return bar
+
+
+def _render(run_dir, quiet=False, **kw) -> int:
+    """Render a run directory (taichi_sph.render.render_run); 2 on bad arguments."""
+    from .render import RenderError, RenderWarning, render_run  # pyvista: imported only for this command
+
+    def show(message, category, *rest, **kwargs):
+        print(f"{PROG}: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", RenderWarning)
+        warnings.showwarning = show
+        try:
+            path = render_run(run_dir, progress=None if quiet else _render_progress(), **kw)
+        except RenderError as exc:
+            _error(str(exc))
+            return 2
+    if not quiet:
+        print(path)
+    return 0
+
+
+def _cmd_render(args) -> int:
+    return _render(args.run_dir, quiet=args.quiet, field=args.field, out=args.out, fps=args.fps, size=args.size,
+                   camera=args.camera, clim=args.clim, frame=args.frame, walls_field=args.walls_field)
 
 
 def _cmd_schema(args) -> int:

@@ -409,6 +409,31 @@ class Simulation:
     def probe_values(self) -> dict:
         return self.probes.sample()
 
+    def field_values(self, field: str) -> np.ndarray:
+        """(N,) values of a field of the current state: speed [m/s], pressure [Pa], density
+        [kg/m3], temperature [K] (thermal model), y_plus (NaN away from no-slip walls)."""
+        getters = {"speed": lambda: np.linalg.norm(self.velocities(), axis=1), "pressure": self.pressures,
+                   "density": self.densities, "y_plus": self.y_plus}
+        if self.thermal:
+            getters["temperature"] = self.temperatures
+        if field not in getters:
+            raise ValueError(f"field {field!r}: expected one of {', '.join(getters)}")
+        return np.asarray(getters[field](), float)
+
+    def show(self, field: str = "speed", size=(960, 540), clim=None, **kwargs):
+        """A picture of the current state, (H, W, 3) uint8 (offscreen, no display needed):
+        the elements coloured by `field` (see field_values) and the walls where they are now.
+        In a notebook: ``PIL.Image.fromarray(sim.show())``, or matplotlib's ``imshow``."""
+        from .render import field_label, picture
+
+        rot, trans, *_ = self.wall_poses(self.time)
+        walls = [(pts @ rot[k].T + trans[k], cells, wg.side == "inside")
+                 for k, (wg, (pts, cells)) in enumerate(zip(self.wall_geometry, self.wall_outlines().values()))]
+        return picture(self.positions(), self.field_values(field), dimension=self.dim,
+                       element_size=self.element_size, domain=(self.config.domain.min, self.config.domain.max),
+                       walls=walls, title=self.config.case.name, time=self.time, label=field_label(field),
+                       size=size, clim=clim, gravity=self.config.fluid.gravity, **kwargs)
+
     def max_mach(self) -> float:
         """Largest element speed seen so far over the sound speed (WCSPH wants < 0.1)."""
         return float(self.fluid.max_speed_seen[None]) / float(self.fluid.c[None])
