@@ -55,6 +55,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--render", nargs="?", const="", metavar="FILE|DIR",
                      help="when the run ends, render its animation (default OUT/animation.mp4; see render)")
     run.add_argument("--render-field", default="speed", metavar="FIELD", help="field of --render (default speed)")
+    run.add_argument("--gui", nargs="?", const="speed", metavar="FIELD",
+                     help="watch the run live in a Taichi window instead of writing files (2D: ti.GUI, 3D: GGUI); "
+                          "keys: space pause, s step, f next field, p screenshot, Esc quit; FIELD shown first "
+                          "(default speed); needs a display")
     run.set_defaults(func=_cmd_run)
 
     info = sub.add_parser("info", help="print the derived numbers of a case without running it")
@@ -187,8 +191,21 @@ def _cmd_run(args) -> int:
     if args.end_time is not None:
         overrides.append(f"case.end_time={args.end_time!r}")
     config = load(args.case, overrides)
+    if args.gui is not None:
+        from .viewer import ViewerUnavailable, available_fields, check_display
+
+        if args.gui not in available_fields(config):
+            raise CaseError(f"--gui {args.gui}: not available for this case; expected one of: "
+                            f"{', '.join(available_fields(config))}")
+        try:
+            check_display()  # before the kernels compile: no display, no point building
+        except ViewerUnavailable as exc:
+            _error(str(exc))
+            return 2
     sim = _build(config, args)
     out = Path(args.out) if args.out else Path("runs") / config.case.name
+    if args.gui is not None:
+        return _gui(sim, args.gui, out, args.quiet)
     bar = None if args.quiet else ProgressBar()
     try:
         summary = run_case(sim, out, progress=bar)
@@ -225,6 +242,26 @@ def _cmd_validate(args) -> int:
     if not (run_dir / "summary.json").is_file():
         raise CaseError(f"{run_dir}: not a run directory (no summary.json)")
     return validate_main([str(run_dir)])
+
+
+def _gui(sim, field: str, out: Path, quiet: bool = False) -> int:
+    """The live viewer (taichi_sph.viewer); 2 when it cannot open, 1 when the run failed."""
+    from .viewer import ViewerUnavailable, run_viewer
+
+    try:
+        result = run_viewer(sim, field=field, out_dir=out, quiet=quiet)
+    except ViewerUnavailable as exc:
+        _error(str(exc))
+        return 2
+    except ValueError as exc:  # an unknown field
+        _error(f"--gui {field}: {exc}")
+        return 2
+    if not quiet:
+        print(f"viewer: {result['stopped']}: {result['message']} ({result['frames']} frames, {result['steps']} steps)")
+    if result["stopped"] in ("nan", "all_particles_lost", "interrupted"):
+        _error(f"run stopped ({result['stopped']}): {result['message']}")
+        return 1
+    return 0
 
 
 def _render_progress(stream=None):

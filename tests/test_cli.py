@@ -158,3 +158,12 @@ def test_progress_bar_on_a_terminal_redraws_in_place():
     text = stream.getvalue()
     assert text.count("\r") == 2 and text.endswith("\n") and "100.0%" in text and "ETA 0:00:00" in text
     assert "[####################]" in text
+
+
+def test_gui_without_a_display_exits_2(case_file, monkeypatch, capsys):
+    """`run --gui` needs a display: without one it says so in one line, before compiling."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    assert main(["run", case_file, "--gui"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("taichi-sph: error: --gui needs a display (DISPLAY is not set); run without --gui, "
+                   "or under xvfb-run")
