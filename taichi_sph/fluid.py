@@ -39,8 +39,8 @@ import numpy as np
 import taichi as ti
 
 from .walls.contact import normal_force, stiffness, stiffness_func, tangential_force
-from .walls.wall_laws import (LAW_CODES, NO_SLIP_LAMINAR, NO_SLIP_TURBULENT, thermal_sublayer_y_plus,
-                               wall_heat_flux_func)
+from .walls.wall_laws import (FREE_SLIP, LAW_CODES, NO_SLIP_LAMINAR, NO_SLIP_TURBULENT,
+                               thermal_sublayer_y_plus, wall_heat_flux_func)
 
 PLANE_TABLE_SIZE = 128  # intervals of the W_plane(d) table on [0, R]
 CORRECTION_RAMP = 0.5  # [s0] the wall pressure correction blends in over this width beyond h_n,
@@ -134,7 +134,7 @@ class FluidModel:
         self.wall_T = ti.field(real, nw)  # T_w - T_ref [K]
         self.wall_prw = ti.field(real, nw)  # Pr_w
         self.wall_ypt = ti.field(real, nw)  # y+_T (where the two T+ branches meet)
-        self.no_slip = any(LAW_CODES[wc.boundary_type] != 0 for wc in wall_configs)
+        self.no_slip = any(LAW_CODES[wc.boundary_type] != FREE_SLIP for wc in wall_configs)
         self.thermal = bool(thermal.enabled)
         self.wall_heating = self.thermal and any(wc.thermal_boundary_type == "fixed_temperature"
                                                  for wc in wall_configs)
@@ -374,7 +374,7 @@ class FluidModel:
                 touching = 1
             if ti.static(self.no_slip):
                 law = self.wall_law[w]
-                if law != 0 and d < self.wall_ht[w]:
+                if law != FREE_SLIP and d < self.wall_ht[w]:
                     d_eff = ti.max(d, self.wall_dmin[w])
                     ft, tau, u_tau, rate = tangential_force(
                         v_rel, n, d_eff, st.rho[i], self.mu[None], self.area, law, self.wall_kappa[w],

@@ -108,16 +108,21 @@ class SmoothingKernel:
         for k in range(r.shape[0]):
             out[k] = self.w(r[k])
 
-    def w_host(self, r):
-        """W at the radii r [m] (numpy in and out), by the same ti.func the solver uses."""
+    @staticmethod
+    def _on_host(fill, r):
+        """Evaluate a fill kernel at the radii r (numpy in and out, float64 out)."""
         import numpy as np
 
         from .backend import numpy_real
 
         r = np.ascontiguousarray(r, dtype=numpy_real())
         out = np.zeros_like(r)
-        self._fill_w(r, out)
+        fill(r, out)
         return out.astype(float)
+
+    def w_host(self, r):
+        """W at the radii r [m] (numpy in and out), by the same ti.func the solver uses."""
+        return self._on_host(self._fill_w, r)
 
     @ti.kernel
     def _fill_grad_factor(self, r: ti.types.ndarray(), out: ti.types.ndarray()):
@@ -126,14 +131,7 @@ class SmoothingKernel:
 
     def grad_factor_host(self, r):
         """(1/r) dW/dr at the radii r > 0 [m] (numpy in and out), by the solver's ti.func."""
-        import numpy as np
-
-        from .backend import numpy_real
-
-        r = np.ascontiguousarray(r, dtype=numpy_real())
-        out = np.zeros_like(r)
-        self._fill_grad_factor(r, out)
-        return out.astype(float)
+        return self._on_host(self._fill_grad_factor, r)
 
     def lattice_second_moment(self, spacing: float, eta2: float) -> float:
         """sum_j V_j f(r_j) r_j^2 / (r_j^2 + eta2) x_j^2 over a square (cubic) lattice of

@@ -65,17 +65,6 @@ def front_fit(t_sim, z_sim, exp, max_shift: float = MAX_SHIFT) -> dict:
     }
 
 
-def _frames(run_dir: Path):
-    """(time, positions) of every frame listed in particles.pvd."""
-    import xml.etree.ElementTree as ET
-
-    import pyvista as pv
-
-    root = ET.parse(run_dir / "particles.pvd").getroot()
-    for ds in root.iter("DataSet"):
-        yield float(ds.get("timestep")), np.asarray(pv.read(run_dir / ds.get("file")).points)
-
-
 def _frame_data(run_dir: Path, *names):
     """(time, positions, {name: point array}) of every frame listed in particles.pvd."""
     import xml.etree.ElementTree as ET
@@ -90,7 +79,7 @@ def _frame_data(run_dir: Path, *names):
 
 def compare_dam_break(run_dir: Path, width: float, gravity: float, data: Path) -> dict:
     t, z = [], []
-    for time, pts in _frames(run_dir):
+    for time, pts, _ in _frame_data(run_dir):
         if len(pts):
             t.append(time * np.sqrt(2 * gravity / width))
             z.append(pts[:, 0].max() / width)

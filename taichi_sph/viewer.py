@@ -103,18 +103,8 @@ def available_fields(sim) -> list[str]:
 
 
 def field_values(sim, name: str) -> np.ndarray:
-    """(N,) float values of field `name` for the live elements (same order as positions())."""
-    if name == "speed":
-        return np.linalg.norm(sim.velocities().astype(float), axis=1)
-    if name == "pressure":
-        return sim.pressures().astype(float)
-    if name == "density":
-        return sim.densities().astype(float)
-    if name == "temperature":
-        return sim.temperatures().astype(float)
-    if name == "y_plus":
-        return sim.y_plus().astype(float)
-    raise ValueError(f"unknown field {name!r}; expected one of: {', '.join(FIELD_ORDER)}")
+    """(N,) float values of field `name` for the live elements (Simulation.field_values)."""
+    return sim.field_values(name)
 
 
 def next_field(fields, current: str) -> str:
