@@ -99,17 +99,18 @@ def init(arch: str = "auto", precision: str = "f32", *, cpu_threads: int | None 
         kernel_profiler = _current["profiler"]
     if _current["arch"] == arch and _current["precision"] == precision and _current["profiler"] == kernel_profiler:
         return _current["resolved"]
-    if _current["arch"] is not None:
-        ti.reset()
     if arch == "cpu":
         target = ti.cpu
     else:
         target = _resolve_gpu()
         if target is None:
             if arch == "gpu":
+                # refused before any reset: the runtime in use (and its simulations) stays valid
                 raise BackendUnavailable("--arch gpu: expected a working GPU backend (CUDA, Metal or Vulkan), "
                                          "found none; use --arch cpu or auto")
             target = ti.cpu
+    if _current["arch"] is not None:
+        ti.reset()
     kwargs = dict(
         arch=target,
         default_fp=ti.f32 if precision == "f32" else ti.f64,
