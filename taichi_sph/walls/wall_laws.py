@@ -50,6 +50,9 @@ import math
 
 import taichi as ti
 
+# wall law codes: kernels take the int, config and host code the name (the registry)
+from .law_registry import FREE_SLIP, LAW_CODES, NO_SLIP_LAMINAR, NO_SLIP_TURBULENT  # noqa: F401
+
 # --- constants -----------------------------------------------------------------------------
 # Fluent 6 standard wall functions (Launder & Spalding 1974), see
 # shared/reference/law_of_wall_constants.csv
@@ -72,11 +75,6 @@ _TRANSITION_SPAN = FULLY_ROUGH_KS_PLUS - SMOOTH_KS_PLUS  # 87.75
 NEWTON_ITERATIONS = 40
 NEWTON_TOLERANCE = 1e-6  # stop when |Newton step| < NEWTON_TOLERANCE * u_tau
 
-# wall law codes (kernels take the int; config and host code the string)
-FREE_SLIP = 0
-NO_SLIP_LAMINAR = 1
-NO_SLIP_TURBULENT = 2
-LAW_CODES = {"free_slip": FREE_SLIP, "no_slip_laminar": NO_SLIP_LAMINAR, "no_slip_turbulent": NO_SLIP_TURBULENT}
 
 _P_PREFACTOR = (math.pi / 4.0) / math.sin(math.pi / 4.0)  # (pi/4)/sin(pi/4) = 1.1107 of (2-57)
 
