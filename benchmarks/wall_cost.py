@@ -39,14 +39,14 @@ def measure(name, build, steps):
     t0 = time.perf_counter()
     sim = build()
     t_build = time.perf_counter() - t0
-    fluid, state = sim.fluid, sim.state
+    walls, state = sim.walls.interaction, sim.state
     sink = ti.Vector.field(sim.dim, ti.f32, state.capacity)
 
     @ti.kernel
     def walls_only():
         # the wall part of a step: every element against every wall surface, as in the step
         for i in range(state.n_active[None]):
-            sink[i] = fluid.wall_force_on(i)
+            sink[i] = walls.force_on(i).force
 
     for _ in range(20):  # compile and settle
         sim.step()

@@ -1,4 +1,5 @@
-"""One time step as one Taichi kernel: kick-drift-kick with the density drifted.
+"""Time integration: kick-drift-kick with the density drifted, one Taichi kernel per step,
+and the time-step control.
 
     v(n+1/2)   = v(n) + dt/2 a(n)
     x(n+1)     = x(n) + dt v(n+1/2)                    (wrapped on periodic axes)
@@ -8,39 +9,189 @@
                  x_ij(n+1/2) = x_ij(n+1) - dt/2 v_ij(n+1/2)   (midpoint rule)
     a(n+1)     = a(x(n+1), rho(n+1), v(n+1/2))          (pressure, viscosity, walls)
     v(n+1)     = v(n+1/2) + dt/2 a(n+1)
+    T(n+1)     = T(n) + dt dT/dt(x(n+1), T(n))          (thermal model)
 
 Positions and density drift together, so pressure is evaluated with a density in step
 with the positions (a density lagging half a step behind drives the acoustic modes
 unstable at C_t = 0.25), and the density drift is second order (midpoint rule;
 tests/test_integrator.py measures the order).  The viscous terms see v(n+1/2).  Fusing
-the phases into one kernel keeps the per-step launch cost low for small cases.
+the phases into one kernel keeps the per-step launch cost low for small cases; a step of
+dt = 0 is the evaluation of the rates at the current state (``evaluate``), so a build
+compiles the physics once.
 """
+
+import math
 
 import taichi as ti
 
+from .walls.contact import stiffness
+from .walls.law_registry import WALL_LAWS
+
 NO_PARTICLES = -2.0  # returned instead of a time step when every element has left
+NOT_FINITE = -1.0  # returned when an element has a non-finite velocity, acceleration or density
+FINITE_BOUND = 1e30  # |v|, |a|, rho at or above this count as non-finite
+CONTACT_DENSITY_MARGIN = 1.05  # K of the time-step limit taken at 1.05 rho0
+CONTACT_STEP_FACTOR = 0.5  # dt <= 0.5 / (omega (1 + f_d)), omega = sqrt(K/m) of the wall spring
+FORCE_STEP_FACTOR = 0.25  # dt <= 0.25 sqrt(h / max|a|), Monaghan (1989)
+VISCOUS_STEP_FACTOR = 0.125  # dt <= 0.125 rho h^2 / mu, Morris et al. (1997)
+THERMAL_STEP_FACTOR = 0.1  # dt <= 0.1 rho c_p h^2 / k (FLUID.md)
+WALL_SHEAR_STEP_FACTOR = 1.0  # dt <= 1 / lambda, lambda = dF_t/dU / m of the stiffest wall shear contact
+                              # (explicit damping is stable below 2 / lambda; half of that leaves room
+                              # for the SPH viscous term acting on the same element)
+STATIC_LIMITS = ("viscous", "wall_contact", "wall_shear", "thermal")  # limits fixed during a run
+
+
+@ti.data_oriented
+class Midpoint:
+    """The drift's midpoint the density loop sees: half the step [s] and rho(n+1/2) [kg/m^3]."""
+
+    def __init__(self, state, real):
+        self.half_dt = ti.field(real, ())
+        self.rho = ti.field(real, state.capacity)
 
 
 @ti.data_oriented
 class Stepper:
-    def __init__(self, fluid, grid, state):
-        self.fluid = fluid
-        self.grid = grid
+    def __init__(self, consts, params, state, grid, scheme, midpoint, real, walls=None):
+        """scheme: the fluid's loops (:mod:`.equations.scheme`); walls: the wall interaction
+        or None (its stiffest shear contact bounds the step)."""
+        self.consts = consts
+        self.params = params
         self.state = state
+        self.grid = grid
+        self.scheme = scheme
+        self.midpoint = midpoint
+        self.walls = walls
+        self.shear_limited = walls is not None and walls.no_slip
+        self.max_speed = ti.field(real, ())
+        self.max_accel = ti.field(real, ())
+        self.n_bad = ti.field(ti.i32, ())
+        self.dt_out = ti.field(real, ())
+        self.max_speed_seen = ti.field(real, ())  # largest max|v| since the build or reset [m/s]
 
     @ti.kernel
     def step(self, dt: float, time_step_factor: float, other_limit: float) -> float:
-        """Advance by dt [s]; return the next adaptive step [s] (< 0: see fluid/NO_PARTICLES)."""
-        self.fluid.kick_drift_loop(dt)
+        """Advance by dt [s] (0: evaluate the rates only); return the next adaptive step [s]
+        (NOT_FINITE, NO_PARTICLES: the run cannot go on)."""
+        self.kick_drift_loop(dt)
         self.grid.bin_loop(self.state.x, self.state.n_active)
         self.grid.scan_loop(self.state.n_active)
         self.state.permute_loops(self.grid.dest, self.grid.n_kept)
-        self.fluid.half_density_loop(dt)
-        self.fluid.density_rate_loop()
-        self.fluid.drift_density_loop(dt)
-        self.fluid.acceleration_loops()
-        self.fluid.kick_loop(dt)
-        self.fluid.time_step_loop(time_step_factor, other_limit)
+        self.predict_density_loop(dt)
+        self.scheme.density_rate_loop()
+        self.drift_density_loop(dt)
+        self.scheme.acceleration_loops()
+        self.kick_loop(dt)
+        self.time_step_loop(time_step_factor, other_limit)
         if self.state.n_active[None] == 0:
-            self.fluid.dt_out[None] = NO_PARTICLES
-        return self.fluid.dt_out[None]
+            self.dt_out[None] = NO_PARTICLES
+        return self.dt_out[None]
+
+    @ti.kernel
+    def next_time_step(self, time_step_factor: float, other_limit: float) -> float:
+        """The adaptive step [s] of the current state without stepping (after a parameter change)."""
+        self.time_step_loop(time_step_factor, other_limit)
+        return self.dt_out[None]
+
+    # --- kick-drift-kick ------------------------------------------------------------
+    @ti.func
+    def kick_drift_loop(self, dt):
+        """v(n+1/2) = v(n) + dt/2 a(n); x(n+1) = x(n) + dt v(n+1/2)."""
+        st = self.state
+        for i in range(st.n_active[None]):
+            st.v[i] += 0.5 * dt * st.a[i]
+            st.x[i] = self.grid.wrap(st.x[i] + dt * st.v[i])
+
+    @ti.func
+    def predict_density_loop(self, dt):
+        """rho(n+1/2) = rho(n) + dt/2 drho/dt(n-1/2), the predictor of the midpoint rule."""
+        st = self.state
+        self.midpoint.half_dt[None] = 0.5 * dt
+        for i in range(st.n_active[None]):
+            self.midpoint.rho[i] = st.rho[i] + 0.5 * dt * st.drho[i]
+
+    @ti.func
+    def drift_density_loop(self, dt):
+        """rho(n+1) = rho(n) + dt drho/dt(n+1/2)."""
+        st = self.state
+        for i in range(st.n_active[None]):
+            st.rho[i] += dt * st.drho[i]
+
+    @ti.func
+    def kick_loop(self, dt):
+        """v(n+1) = v(n+1/2) + dt/2 a(n+1); T(n+1) = T(n) + dt dT/dt."""
+        st = self.state
+        for i in range(st.n_active[None]):
+            st.v[i] += 0.5 * dt * st.a[i]
+            if ti.static(self.consts.thermal):
+                st.T[i] += dt * st.dTdt[i]
+
+    # --- time-step control ----------------------------------------------------------
+    @ti.func
+    def time_step_loop(self, time_step_factor, other_limit):
+        """Adaptive step [s] into dt_out from the acoustic and body-force limits,
+        `other_limit` (the static limits) and the wall-shear limit of the last force
+        evaluation; NOT_FINITE when any element has a non-finite velocity, acceleration or
+        density."""
+        st = self.state
+        self.max_speed[None] = 0.0
+        self.max_accel[None] = 0.0
+        self.n_bad[None] = 0
+        for i in range(st.n_active[None]):
+            vs = st.v[i].norm()
+            am = st.a[i].norm()
+            if not (vs < FINITE_BOUND and am < FINITE_BOUND and st.rho[i] > 0.0 and st.rho[i] < FINITE_BOUND):
+                self.n_bad[None] += 1
+            else:
+                ti.atomic_max(self.max_speed[None], vs)
+                ti.atomic_max(self.max_accel[None], am)
+        ti.atomic_max(self.max_speed_seen[None], self.max_speed[None])
+        dt = NOT_FINITE
+        if self.n_bad[None] == 0:
+            h = self.consts.h
+            dt = time_step_factor * h / (self.params.fluid[None].c + self.max_speed[None])
+            if self.max_accel[None] > 0.0:
+                dt = ti.min(dt, FORCE_STEP_FACTOR * ti.sqrt(h / self.max_accel[None]))
+            if ti.static(self.shear_limited):
+                if self.walls.max_rate[None] > 0.0:
+                    dt = ti.min(dt, WALL_SHEAR_STEP_FACTOR / self.walls.max_rate[None])
+            dt = ti.min(dt, other_limit)
+        self.dt_out[None] = dt
+
+    def contact_omega(self, wall_configs) -> float:
+        """Largest wall-spring angular frequency sqrt(K/m) times (1 + f_d) [1/s]."""
+        cs = self.consts
+        c = self.params.value("c")
+        best = 0.0
+        for wc in wall_configs:
+            k = stiffness(wc.stiffness_factor, CONTACT_DENSITY_MARGIN * cs.rho0, c, cs.element_size, cs.dim)
+            best = max(best, math.sqrt(k / cs.mass) * (1.0 + wc.damping_factor))
+        return best
+
+    def time_step_limits(self, time_step_factor, max_speed, max_accel, wall_configs) -> dict:
+        """The individual limits [s] (FLUID.md) for given max |v| [m/s] and max |a| [m/s^2]."""
+        cs = self.consts
+        c = self.params.value("c")
+        mu = self.params.value("mu")
+        lim = {"acoustic": time_step_factor * cs.h / (c + max_speed)}
+        if mu > 0:
+            lim["viscous"] = VISCOUS_STEP_FACTOR * cs.rho0 * cs.h ** 2 / mu
+        if max_accel > 0:
+            lim["body_force"] = FORCE_STEP_FACTOR * math.sqrt(cs.h / max_accel)
+        omega = self.contact_omega(wall_configs)
+        if omega > 0:
+            lim["wall_contact"] = CONTACT_STEP_FACTOR / omega
+        if cs.thermal:
+            lim["thermal"] = (THERMAL_STEP_FACTOR * cs.rho0 * self.params.value("cp") * cs.h ** 2
+                              / self.params.value("k_heat"))
+        floors = [wc.distance_floor_factor * cs.element_size for wc in wall_configs
+                  if WALL_LAWS[wc.boundary_type].floor_shear_limit]
+        if floors and mu > 0:
+            # the laminar wall shear at d = d_min: lambda = mu A / (d_min m) = nu / (d_min s0)
+            lim["wall_shear"] = WALL_SHEAR_STEP_FACTOR * min(floors) * cs.element_size * cs.rho0 / mu
+        return lim
+
+    def static_limit(self, time_step_factor, wall_configs) -> float:
+        """The smallest of the limits that do not change during a run [s] (inf: none)."""
+        lim = self.time_step_limits(time_step_factor, 0.0, 0.0, wall_configs)
+        return min([v for k, v in lim.items() if k in STATIC_LIMITS], default=math.inf)

@@ -222,7 +222,7 @@ class RunRecorder:
         data = {"velocity": sim.velocities(), "pressure": sim.pressures(), "density": sim.densities()}
         if sim.thermal:
             data["temperature"] = sim.temperatures()
-        if sim.fluid.no_slip:
+        if sim.no_slip:
             data["y_plus"] = sim.y_plus()  # NaN away from no-slip walls
         data.update(extra or {})
         write_vtp(self.out_dir / rel, sim.positions(), data)

@@ -41,8 +41,8 @@ def test_set_changes_runtime_parameters_only():
     sim = build(lambda r: None)
     sim.set("fluid.viscosity", 2e-3)
     sim.set("walls.tank.damping_factor", 0.4)
-    assert float(sim.fluid.mu[None]) == pytest.approx(2e-3)
-    assert float(sim.fluid.wall_fd[0]) == pytest.approx(0.4)
+    assert sim.params.value("mu") == pytest.approx(2e-3)
+    assert float(sim.params.wall.fd[0]) == pytest.approx(0.4)
     assert sim.config.fluid.viscosity == 2e-3
     sim.step()
     with pytest.raises(CaseError, match="element_size"):

@@ -38,8 +38,7 @@ def probe_state(dt: float) -> np.ndarray:
     k = 2 * np.pi / L
     sim.state.v.from_numpy(np.stack([U * np.sin(k * x[:, 0]) * np.cos(k * x[:, 1]),
                                      -U * np.cos(k * x[:, 0]) * np.sin(k * x[:, 1])], axis=1))
-    sim.fluid.compute_density_rate()
-    sim.fluid.compute_acceleration()
+    sim.evaluate()
     sim.run(until=T_END)
     values = sim.probe_values()
     return np.array([values[c] for c in sorted(values)])

@@ -169,8 +169,7 @@ def run3d():
         k = _order_3d(x)[0]
         x[k, 1] = frac * S0
         sim.state.x.from_numpy(x)
-        sim.grid.rebuild(sim.state)
-        sim.fluid.compute_acceleration()
+        sim.evaluate()
         o = _order_3d(sim.positions())
         floors[frac] = {"d": float(sim.positions()[o][0, 1]), "v": sim.velocities()[o][0].astype(float),
                         "a": sim.accelerations()[o][0].astype(float)}

@@ -39,8 +39,7 @@ def test_shear_wave_decays_at_the_viscous_rate(kernel, eos):
     v = np.zeros_like(x)
     v[:, 0] = U * np.sin(k * x[:, 1])
     sim.state.v.from_numpy(v)
-    sim.fluid.compute_density_rate()
-    sim.fluid.compute_acceleration()
+    sim.evaluate()
 
     def amplitude():
         x, v = sim.positions(), sim.velocities()

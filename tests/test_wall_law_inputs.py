@@ -167,7 +167,7 @@ def test_block_temperatures_and_runtime_wall_temperature():
     np.testing.assert_array_equal(t[x[:, 0] < 0.15], 280.0)
     np.testing.assert_array_equal(t[x[:, 0] > 0.15], 300.0)  # the fluid's initial_temperature
     sim.set("walls.tank.temperature", 300.0)
-    assert float(sim.fluid.wall_T[0]) + sim.fluid.t_ref == 300.0  # stored relative to T_ref
+    assert float(sim.params.wall.T[0]) + sim.consts.t_ref == 300.0  # stored relative to T_ref
     assert "thermal" in sim.info()["time_step_limits_s"]
     info = sim.info()
     assert "fixed temperature 300 K" in info["wall_laws"]["tank"] and "y+_T = 5.7" in info["wall_laws"]["tank"]

@@ -134,10 +134,8 @@ def test_contact_on_a_large_triangle_beside_many_small_ones():
 def _snapshot(sim):
     """The element-wall contacts behind the last load maps (internal fields): wall index,
     contact point, normal, force on the wall, all float64."""
-    f = sim.fluid
-    m = min(int(f.snap_count[None]), f.snapshot_size)
-    return (f.snap_wall.to_numpy()[:m], f.snap_point.to_numpy()[:m].astype(float),
-            f.snap_normal.to_numpy()[:m].astype(float), f.snap_force.to_numpy()[:m].astype(float))
+    snap = sim.walls.snapshot
+    return snap.arrays(int(snap.count[None]))
 
 
 def _run(raw, out):

@@ -1,0 +1,116 @@
+"""The weakly compressible scheme (FLUID.md): which terms a case needs, and the loops
+that evaluate them.
+
+Two neighbour loops per step (see :mod:`taichi_sph.integrator`): the density rate at the
+drift's midpoint, then the accelerations (and temperature rates) at its end, with the wall
+interaction (:mod:`taichi_sph.walls.interaction`) per element.  The loops run
+``for t in ti.static(terms)``, so every term is inlined into one fused loop body.
+"""
+
+import taichi as ti
+
+from .conduction import Conduction
+from .continuity import Continuity, DensityDiffusion
+from .eos import EQUATIONS_OF_STATE
+from .momentum import ArtificialViscosity, Gravity, MorrisViscosity, Pressure
+from .pair import pair_type
+
+
+@ti.data_oriented
+class WeaklyCompressibleScheme:
+    def __init__(self, consts, params, state, grid, kernel, real, midpoint, thin_walls, walls=None):
+        """midpoint: the integrator's half step and rho(n+1/2); thin_walls: pairs they cut
+        are skipped; walls: the wall interaction, None without wall surfaces."""
+        self.consts = consts
+        self.params = params
+        self.state = state
+        self.grid = grid
+        self.kernel = kernel
+        self.midpoint = midpoint
+        self.thin_walls = thin_walls
+        self.walls = walls
+        self.has_walls = walls is not None
+        self.Pair = pair_type(consts.dim)
+        self.Rates = ti.types.struct(a=ti.types.vector(consts.dim, float), q=float)
+        self.terms_for(consts, params, state, real)
+
+    def terms_for(self, consts, params, state, real):
+        """The lists of terms; a new term is one line here."""
+        self.eos = EQUATIONS_OF_STATE[consts.eos](consts, params, state)
+        pressure = Pressure(consts, state, real)
+        self.element_terms = [self.eos, pressure]  # per element, before the force loop
+        self.density_terms = [Continuity(consts), DensityDiffusion(consts, params)]
+        self.momentum_terms = [pressure, MorrisViscosity(consts, params), ArtificialViscosity(consts, params)]
+        self.body_terms = [Gravity(params)]
+        self.heat_terms = [Conduction(consts, params, state)] if consts.thermal else []
+
+    # --- density rate ----------------------------------------------------------------
+    @ti.func
+    def density_rate_loop(self):
+        """drho/dt of every live element at the drift's midpoint (x, rho at n+1/2, v(n+1/2))."""
+        st = self.state
+        if ti.static(self.thin_walls.active):
+            for i in range(st.n_active[None]):
+                self.thin_walls.sample(i)
+        for i in range(st.n_active[None]):
+            acc = ti.Vector([0.0])
+            self.grid.for_each_neighbor(i, st.x[i], st.x, self._density_pair, acc)
+            st.drho[i] = acc[0]
+
+    @ti.func
+    def _density_pair(self, i, j, xij_end, r2_end, acc: ti.template()):
+        # the drift's midpoint: x_ij(n+1/2) = x_ij(n+1) - dt/2 v_ij(n+1/2), rho(n+1/2)
+        st = self.state
+        vij = st.v[i] - st.v[j]
+        xij = xij_end - self.midpoint.half_dt[None] * vij
+        r2 = xij.norm_sqr()
+        if r2 > self.consts.r_min2 and r2 < self.grid.radius2 and not self.thin_walls.crosses(i, j, xij_end):
+            pr = self.Pair(xij=xij, r2=r2, inv=1.0 / (r2 + self.consts.eta2), f=self.kernel.grad_factor(ti.sqrt(r2)),
+                           vij=vij, rho_i=self.midpoint.rho[i], rho_j=self.midpoint.rho[j])
+            drho = 0.0
+            for t in ti.static(self.density_terms):
+                drho += t.pair(i, j, pr)
+            acc[0] += drho
+
+    # --- accelerations ---------------------------------------------------------------
+    @ti.func
+    def acceleration_loops(self):
+        """p from rho, then the acceleration (and temperature rate) of every live element
+        and the wall loads."""
+        st = self.state
+        for i in range(st.n_active[None]):
+            for t in ti.static(self.element_terms):
+                t.element(i)
+        if ti.static(self.has_walls):
+            self.walls.clear_loads()
+        for i in range(st.n_active[None]):
+            acc = self.Rates(a=ti.Vector.zero(float, self.consts.dim), q=0.0)
+            self.grid.for_each_neighbor(i, st.x[i], st.x, self._force_pair, acc)
+            a = acc.a
+            heat = 0.0
+            if ti.static(self.has_walls):
+                w = self.walls.force_on(i)
+                a += w.force / self.consts.mass
+                heat = w.heat
+            for t in ti.static(self.body_terms):
+                a += t.element(i)
+            st.a[i] = a
+            if ti.static(self.consts.thermal):
+                # m c_p dT/dt = sum_j Q_ij + Q_wall; the pair terms are already per unit m c_p
+                st.dTdt[i] = acc.q + heat / (self.consts.mass * self.params.fluid[None].cp)
+
+    @ti.func
+    def _force_pair(self, i, j, xij, r2, acc: ti.template()):
+        if r2 > self.consts.r_min2 and not self.thin_walls.crosses(i, j, xij):
+            st = self.state
+            pr = self.Pair(xij=xij, r2=r2, inv=1.0 / (r2 + self.consts.eta2), f=self.kernel.grad_factor(ti.sqrt(r2)),
+                           vij=st.v[i] - st.v[j], rho_i=st.rho[i], rho_j=st.rho[j])
+            a = self.momentum_terms[0].pair(i, j, pr)
+            for t in ti.static(self.momentum_terms[1:]):
+                a += t.pair(i, j, pr)
+            acc.a += a
+            if ti.static(len(self.heat_terms) > 0):
+                q = 0.0
+                for t in ti.static(self.heat_terms):
+                    q += t.pair(i, j, pr)
+                acc.q += q

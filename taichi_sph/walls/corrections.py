@@ -1,0 +1,71 @@
+"""Near-wall corrections for the neighbours a wall cuts off (no boundary particles).
+
+An element at distance d < R from a wall misses the neighbours that would lie behind it.
+Treating the wall as a plane, those missing neighbours weigh ``W_plane(d) = int_{z>d} W``
+(a table over [0, R] from :meth:`SmoothingKernel.plane_integral`), and their pull is added as
+if they were mirrors of the element:
+
+- pressure (``method.wall_pressure_correction``): mirrors at p_j = p_i push with
+  ``2 p_i m / rho_i W_plane(d) n`` beyond the spring's reach h_n (ramped in over
+  ``CORRECTION_RAMP`` s0 so the wall force stays continuous)
+- viscosity (``method.wall_diffusion_correction``, on no-slip laminar walls beyond h_t):
+  mirrors moving at v_w - (d_g/d)(v_i - v_w): ``-2 mu m / rho_i W_plane(d) / d v_t``
+- conduction (same switch, heated walls that are not turbulent, beyond h_t): mirrors at
+  T_w - (d_g/d)(T_i - T_w): ``2 k m / rho_i W_plane(d) / d (T_w - T_i)``
+"""
+
+import numpy as np
+import taichi as ti
+
+PLANE_TABLE_SIZE = 128  # intervals of the W_plane(d) table on [0, R]
+CORRECTION_RAMP = 0.5  # [s0] the pressure correction blends in over this width beyond h_n
+                       # (tuned: 0.5 and 1.0 are both stable, 0.5 gives the smaller near-wall
+                       # error in the hydrostatic tank)
+
+
+@ti.data_oriented
+class NearWallCorrections:
+    def __init__(self, consts, params, state, kernel, real, pressure: bool, diffusion: bool):
+        """pressure / diffusion: which corrections are compiled in."""
+        self.mass = consts.mass
+        self.s0 = consts.element_size
+        self.radius = kernel.radius
+        self.fluid = params.fluid
+        self.state = state
+        self.pressure = bool(pressure)
+        self.diffusion = bool(diffusion)
+        self.plane_w = ti.field(real, PLANE_TABLE_SIZE + 1)  # W_plane on [0, R] [1/m]
+        if self.pressure or self.diffusion:
+            table = kernel.plane_integral(np.linspace(0.0, kernel.radius, PLANE_TABLE_SIZE + 1))
+            self.plane_w.from_numpy(table.astype(self.plane_w.to_numpy().dtype))
+
+    @ti.func
+    def plane_kernel_integral(self, d):
+        """W_plane(d) [1/m], linear in the table; 0 beyond the kernel radius."""
+        u = ti.max(d, 0.0) / self.radius * PLANE_TABLE_SIZE
+        val = 0.0
+        if u < PLANE_TABLE_SIZE:
+            k = ti.cast(ti.floor(u), ti.i32)
+            t = u - k
+            val = (1.0 - t) * self.plane_w[k] + t * self.plane_w[k + 1]
+        return val
+
+    @ti.func
+    def pressure_push(self, i, d, n, h_n):
+        """Force [N] of the cut-off neighbours' pressure on element i at distance d (> h_n)."""
+        ramp = ti.min((d - h_n) / (CORRECTION_RAMP * self.s0), 1.0)
+        st = self.state
+        return (ramp * 2.0 * ti.max(st.p[i], 0.0) * self.mass / st.rho[i] * self.plane_kernel_integral(d)) * n
+
+    @ti.func
+    def viscous_mirror(self, i, d, n, v_rel):
+        """Viscous force [N] of the cut-off neighbours on element i (v_rel relative to the wall)."""
+        v_t = v_rel - v_rel.dot(n) * n
+        return -(2.0 * self.fluid[None].mu * self.mass / self.state.rho[i] * self.plane_kernel_integral(d) / d) * v_t
+
+    @ti.func
+    def conduction_mirror(self, i, d, t_wall):
+        """Heat rate [W] of the cut-off neighbours into element i, wall at t_wall (- T_ref) [K]."""
+        st = self.state
+        return (2.0 * self.fluid[None].k_heat * self.mass / st.rho[i] * self.plane_kernel_integral(d) / d
+                * (t_wall - st.T[i]))

@@ -1,0 +1,140 @@
+"""The walls of a built run on the host side: their poses in time (sent to the device
+before each step), their outlines, and the loads of the last step read back per wall and
+per face."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..backend import numpy_real
+from .build import outline
+from .loads import face_loads
+
+
+class WallHost:
+    def __init__(self, cfg, geometry, wall_set, interaction=None, snapshot=None):
+        """geometry: the prepared walls (:func:`.build.prepare_walls`); wall_set: their
+        grids on the device; interaction: the step's wall interaction (None without
+        surfaces); snapshot: the contact snapshot for load maps (None: not asked for)."""
+        self.config = cfg
+        self.dim = cfg.case.dimension
+        self.names = [w.name for w in cfg.walls]
+        self.geometry = geometry
+        self.device = wall_set
+        self.interaction = interaction
+        self.snapshot = snapshot
+        self.motions = [w.motion for w in cfg.walls]
+        self._outlines = {}  # wall index -> (points, cells), built on first use
+        self._last_poses = None
+
+    # --- poses ---------------------------------------------------------------------
+    def poses(self, t: float):
+        """Per wall at time t [s]: (rot (W,D,D), trans (W,D), lin (W,D), spin (W,D,D), ref (W,D)),
+        x_world = rot x_0 + trans, velocity lin + spin x, torque reference point ref."""
+        dim, nw = self.dim, max(1, len(self.motions))
+        rot = np.tile(np.eye(dim), (nw, 1, 1))
+        trans = np.zeros((nw, dim))
+        lin = np.zeros((nw, dim))
+        spin = np.zeros((nw, dim, dim))
+        ref = np.zeros((nw, dim))
+        for k, m in enumerate(self.motions):
+            if m is not None:
+                sliding = self.geometry[k].sliding  # a sliding plane stays where it is
+                if not sliding:
+                    rot[k], trans[k] = m.pose(t)
+                lin[k], spin[k] = m.velocity_field(t)
+                ref[k] = m.reference_point(0.0 if sliding else t)
+        return rot, trans, lin, spin, ref
+
+    def apply_poses(self, t: float, force: bool = False) -> None:
+        """Send the poses at time t [s] to the device when they changed (or `force`)."""
+        if not (force or self.device.moving):
+            return
+        poses = self.poses(t)
+        last = self._last_poses
+        if not force and last is not None and all(np.array_equal(a, b) for a, b in zip(poses, last)):
+            return  # e.g. planes sliding at a constant speed: nothing to send to the device
+        rot, trans, lin, spin, ref = poses
+        self.device.set_poses(rot, trans, lin, spin)
+        if self.interaction is not None:
+            self.interaction.ref.from_numpy(ref.astype(numpy_real()))
+        self._last_poses = poses
+
+    def outlines(self) -> dict:
+        """{wall name: (points (P, D) [m], cells (F, 3) triangles | (F, 2) segments in 2D)} in
+        each wall's own frame (where it stands at t = 0, before its motion's pose)."""
+        out = {}
+        for k, wg in enumerate(self.geometry):
+            if k not in self._outlines:
+                self._outlines[k] = outline(wg, self.dim, self.config.domain.min, self.config.domain.max)
+            out[wg.name] = self._outlines[k]
+        return out
+
+    # --- loads of the last step ----------------------------------------------------
+    def _loads(self, member: str) -> np.ndarray | None:
+        if self.interaction is None:
+            return None
+        return getattr(self.interaction.loads, member).to_numpy()
+
+    def forces(self) -> dict:
+        """{wall name: force on the wall [N] (2D: N per m depth)}."""
+        f = self._loads("force")
+        return {name: (f[k].astype(float) if f is not None else np.zeros(self.dim)) for k, name in enumerate(self.names)}
+
+    def torques(self) -> dict:
+        """{wall name: torque [N m] (2D: N m per m, about z) about the wall's reference point}."""
+        t = self._loads("torque")
+        return {name: (t[k].astype(float) if t is not None else np.zeros(3)) for k, name in enumerate(self.names)}
+
+    def contacts(self) -> dict:
+        """{wall name: elements within the normal spring's reach h_n}."""
+        c = self._loads("contacts")
+        return {name: (int(c[k]) if c is not None else 0) for k, name in enumerate(self.names)}
+
+    def heat(self, thermal: bool) -> dict:
+        """{wall name: heat rate into the fluid [W] (2D: W per m depth)}; 0 without the thermal model."""
+        q = self._loads("heat")
+        return {name: (float(q[k]) if thermal and q is not None else 0.0) for k, name in enumerate(self.names)}
+
+    def shear(self) -> dict:
+        """{wall name: {"shear" [Pa], "u_tau" [m/s], "y_plus", "contacts"}}: means over the
+        elements within h_t; free slip: shear 0, u_tau and y+ NaN; no contacts: NaN."""
+        n = self._loads("shear_contacts")
+        sums = [self._loads(m) for m in ("shear_sum", "utau_sum", "yplus_sum")]
+        out = {}
+        for k, w in enumerate(self.config.walls):
+            if w.boundary_type == "free_slip":
+                out[w.name] = {"shear": 0.0, "u_tau": math.nan, "y_plus": math.nan, "contacts": 0}
+            elif n is None or n[k] == 0:
+                out[w.name] = {"shear": math.nan, "u_tau": math.nan, "y_plus": math.nan, "contacts": 0}
+            else:
+                out[w.name] = {"shear": float(sums[0][k] / n[k]), "u_tau": float(sums[1][k] / n[k]),
+                               "y_plus": float(sums[2][k] / n[k]), "contacts": int(n[k])}
+        return out
+
+    def load_maps(self, t: float, half_dt: float, warnings: list) -> dict:
+        """{wall name: surface with the loads per face} at time t [s] (see
+        Simulation.wall_load_maps); half_dt [s]: half the last step."""
+        if self.snapshot is None:
+            raise RuntimeError("wall load maps need [output] wall_loads = true when the simulation is built")
+        count = int(self.snapshot.take(half_dt))
+        if count > self.snapshot.size:
+            warnings.append(f"wall loads at t = {t:.6g} s: {count} contacts, only the first "
+                            f"{self.snapshot.size} mapped")
+        wall, point, normal, force = self.snapshot.arrays(count)
+        rot, trans, _, _, _ = self.poses(t)
+        out = {}
+        outlines = self.outlines()
+        for k, wg in enumerate(self.geometry):
+            pts0, cells = outlines[wg.name]
+            sel = wall == k
+            # into the wall's frame at t = 0, where its outline lives
+            p0 = (point[sel] - trans[k]) @ rot[k]
+            n0 = normal[sel] @ rot[k]
+            f0 = force[sel] @ rot[k]
+            loads = face_loads(pts0, cells, p0, n0, f0)
+            loads = {name: (v @ rot[k].T if v.ndim == 2 else v) for name, v in loads.items()}
+            out[wg.name] = {"points": pts0 @ rot[k].T + trans[k], "cells": cells, **loads}
+        return out
