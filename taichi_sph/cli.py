@@ -24,6 +24,7 @@ import sys
 import warnings
 from pathlib import Path
 
+from . import fields
 from .config import BackendUnavailable, CaseError, load
 
 PROG = "taichi-sph"
@@ -54,11 +55,13 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
     run.add_argument("--render", nargs="?", const="", metavar="FILE|DIR",
                      help="when the run ends, render its animation (default OUT/animation.mp4; see render)")
-    run.add_argument("--render-field", default="speed", metavar="FIELD", help="field of --render (default speed)")
+    run.add_argument("--render-field", default="speed", metavar="FIELD",
+                     help=f"field of --render: {', '.join(fields.FIELD_ORDER)} or any other point array of the "
+                          f"frames (default speed)")
     run.add_argument("--gui", nargs="?", const="speed", metavar="FIELD",
                      help="watch the run live in a Taichi window instead of writing files (2D: ti.GUI, 3D: GGUI); "
-                          "keys: space pause, s step, f next field, p screenshot, Esc quit; FIELD shown first "
-                          "(default speed); needs a display")
+                          "keys: space pause, s step, f next field, p screenshot, Esc quit; FIELD shown first: "
+                          f"{', '.join(fields.FIELD_ORDER)} as the case has them (default speed); needs a display")
     run.set_defaults(func=_cmd_run)
 
     info = sub.add_parser("info", help="print the derived numbers of a case without running it")
@@ -72,8 +75,8 @@ def _parser() -> argparse.ArgumentParser:
     render = sub.add_parser("render", help="draw a finished run: a video, a GIF, PNGs or a still (offscreen)")
     render.add_argument("run_dir", metavar="RUN_DIR", help="output directory of a run")
     render.add_argument("--field", default="speed",
-                        help="colour by speed [m/s] (default), pressure [Pa], density [kg/m3], temperature [K], "
-                             "y_plus or any other point array of the frames")
+                        help=f"colour by {fields.help_text()} or any other point array of the frames "
+                             f"(default speed)")
     render.add_argument("--out", metavar="FILE|DIR",
                         help="FILE.mp4 (default RUN_DIR/animation.mp4), FILE.gif, FILE.png (one still, see "
                              "--frame) or a directory for frame_NNNNNN.png")
@@ -85,8 +88,10 @@ def _parser() -> argparse.ArgumentParser:
                         help="fixed colour range in the field's unit (default: 1st-99th percentile of all frames)")
     render.add_argument("--frame", type=int, metavar="N",
                         help="the frame of a .png still (negative counts from the end; default -1)")
-    render.add_argument("--walls-field", choices=("pressure", "shear"),
-                        help="colour the walls by their loads [Pa] (a run with [output] wall_loads = true)")
+    render.add_argument("--walls-field", choices=fields.wall_field_names(),
+                        help="colour the walls by their loads: "
+                             + ", ".join(f"{n} [{fields.WALL_UNITS[n]}]" for n in fields.wall_field_names())
+                             + " (a run with [output] wall_loads = true)")
     render.add_argument("--quiet", action="store_true", help="no progress bar and no output path on stdout")
     render.set_defaults(func=_cmd_render)
 
@@ -192,11 +197,11 @@ def _cmd_run(args) -> int:
         overrides.append(f"case.end_time={args.end_time!r}")
     config = load(args.case, overrides)
     if args.gui is not None:
-        from .viewer import ViewerUnavailable, available_fields, check_display
+        from .viewer import ViewerUnavailable, check_display
 
-        if args.gui not in available_fields(config):
-            raise CaseError(f"--gui {args.gui}: not available for this case; expected one of: "
-                            f"{', '.join(available_fields(config))}")
+        names = fields.field_names(config)
+        if args.gui not in names:
+            raise CaseError(f"--gui {args.gui}: not available for this case; expected one of: {', '.join(names)}")
         try:
             check_display()  # before the kernels compile: no display, no point building
         except ViewerUnavailable as exc:

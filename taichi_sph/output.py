@@ -27,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .colours import pad3
 from .config import to_toml
+from .fields import frame_arrays
 
 FRAME_PATTERN = "frame_{:06d}.vtp"
 WALL_LAW_COLUMNS = ("heat", "shear", "u_tau", "y_plus")  # walls.csv, per wall, after the contacts
@@ -45,13 +47,6 @@ def atomic_write(path: Path, data: bytes) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_bytes(data)
     os.replace(tmp, path)
-
-
-def _pad3(a: np.ndarray) -> np.ndarray:
-    """(N, 2) -> (N, 3) with a zero z column; (N, 3) unchanged."""
-    if a.ndim == 2 and a.shape[1] == 2:
-        return np.concatenate([a, np.zeros((len(a), 1), a.dtype)], axis=1)
-    return a
 
 
 def _data_array(name: str, a: np.ndarray) -> str:
@@ -95,9 +90,9 @@ def write_vtp(path, points: np.ndarray, point_data: dict) -> None:
     point_data: {name: (N,) or (N, 2|3) array}; 2-component vectors get a zero z.
     Each array keeps its float precision. Written atomically (tmp file, then rename).
     """
-    points = _pad3(np.asarray(points))
+    points = pad3(points)
     n = len(points)
-    arrays = "".join(_data_array(name, _pad3(np.asarray(a))) for name, a in point_data.items())
+    arrays = "".join(_data_array(name, pad3(a)) for name, a in point_data.items())
     verts = _cell_block("Verts", np.arange(n), np.arange(1, n + 1), n)
     _write_polydata(path, points, {"Verts": n}, verts, f"<PointData>{arrays}</PointData>")
 
@@ -105,12 +100,12 @@ def write_vtp(path, points: np.ndarray, point_data: dict) -> None:
 def write_surface_vtp(path, points: np.ndarray, cells: np.ndarray, cell_data: dict) -> None:
     """Write a surface as VTK XML PolyData: triangles (cells (F, 3)) or line segments
     (cells (F, 2), a 2D outline), with per-cell arrays {name: (F,) or (F, 2|3)}."""
-    points = _pad3(np.asarray(points, float))
+    points = pad3(points, float)
     cells = np.asarray(cells)
     m, k = cells.shape
     tag = "Polys" if k == 3 else "Lines"
     block = _cell_block(tag, cells.ravel(), k * np.arange(1, m + 1), len(points))
-    arrays = "".join(_data_array(name, _pad3(np.asarray(a))) for name, a in cell_data.items())
+    arrays = "".join(_data_array(name, pad3(a)) for name, a in cell_data.items())
     _write_polydata(path, points, {tag: m}, block, f"<CellData>{arrays}</CellData>")
 
 
@@ -219,11 +214,7 @@ class RunRecorder:
         if not self.frames_on:
             return
         rel = f"frames/{FRAME_PATTERN.format(len(self.frames))}"
-        data = {"velocity": sim.velocities(), "pressure": sim.pressures(), "density": sim.densities()}
-        if sim.thermal:
-            data["temperature"] = sim.temperatures()
-        if sim.fluid.no_slip:
-            data["y_plus"] = sim.y_plus()  # NaN away from no-slip walls
+        data = frame_arrays(sim)  # velocity, pressure, density (+ temperature, y_plus): taichi_sph.fields
         data.update(extra or {})
         write_vtp(self.out_dir / rel, sim.positions(), data)
         if self._poses is not None:

@@ -60,8 +60,11 @@ from pathlib import Path
 
 import numpy as np
 
-FIELD_ORDER = ("speed", "pressure", "density", "temperature", "y_plus")
-UNITS = {"speed": "m/s", "pressure": "Pa", "density": "kg/m3", "temperature": "K", "y_plus": "-"}
+from . import fields as _fields
+from .colours import PERCENTILES, percentile_range
+
+FIELD_ORDER = _fields.FIELD_ORDER
+UNITS = {name: f.unit for name, f in _fields.FIELDS.items()}
 HELP = "space pause | s/Right step | f field | r range | p screenshot | Esc quit"
 HELP_3D = HELP + " | drag orbit | Up/Down zoom"
 
@@ -92,19 +95,14 @@ class ViewerUnavailable(RuntimeError):
 
 def available_fields(sim) -> list[str]:
     """The fields `f` cycles through for a Simulation (or its validated config), in FIELD_ORDER:
-    speed, pressure, density, then temperature with [thermal] and y_plus with a no-slip wall."""
-    cfg = getattr(sim, "config", sim)
-    out = ["speed", "pressure", "density"]
-    if cfg.thermal.enabled:
-        out.append("temperature")
-    if any(w.boundary_type != "free_slip" for w in cfg.walls):
-        out.append("y_plus")
-    return out
+    speed, pressure, density, then temperature with [thermal] and y_plus with a no-slip wall
+    (:func:`taichi_sph.fields.field_names`)."""
+    return _fields.field_names(sim)
 
 
 def field_values(sim, name: str) -> np.ndarray:
-    """(N,) float values of field `name` for the live elements (Simulation.field_values)."""
-    return sim.field_values(name)
+    """(N,) float values of field `name` for the live elements (:func:`taichi_sph.fields.field_values`)."""
+    return _fields.field_values(sim, name)
 
 
 def next_field(fields, current: str) -> str:
@@ -115,13 +113,12 @@ def next_field(fields, current: str) -> str:
     return fields[(fields.index(current) + 1) % len(fields)]
 
 
-def frame_range(name: str, values: np.ndarray, q=(1.0, 99.0)) -> tuple[float, float] | None:
+def frame_range(name: str, values: np.ndarray, q=PERCENTILES) -> tuple[float, float] | None:
     """The (lo, hi) percentile range of one frame's finite values (speed from 0); None when none is finite."""
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
+    rng = percentile_range(values, q)
+    if rng is None:
         return None
-    lo, hi = (float(x) for x in np.percentile(v, q))
+    lo, hi = rng
     if name == "speed":
         lo = 0.0
     return lo, hi
@@ -714,7 +711,7 @@ def run_viewer(sim, field: str = "speed", steps_per_frame: int | None = None, ma
             status = ("finished: " + message if stopped == "end_time" else
                       f"STOPPED ({stopped}): {message}" if stopped else "paused" if state.paused else "running")
             lines = (f"t = {sim.time:.5g} / {end:g} s   step {sim.steps}   {sim.n_particles} elements   {status}",
-                     f"{state.field} [{UNITS[state.field]}]: {_fmt(lo)} .. {_fmt(hi)}")
+                     f"{_fields.field_label(state.field)}: {_fmt(lo)} .. {_fmt(hi)}")
             last = max_frames is not None and frames + 1 >= max_frames
             save = None
             if screenshot is not None and not screenshot_done and (last if max_frames is not None else finished()):

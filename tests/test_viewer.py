@@ -155,6 +155,17 @@ def test_field_cycle_and_colour_functions(sim2d):
     assert rng.update("pressure", np.array([5.0, 5.0])) == (5.0, 5.0)
 
 
+def test_field_values_of_a_simulation(sim2d):
+    """The viewer reads the registry (taichi_sph.fields), which agrees with the Simulation's read-outs."""
+    assert np.array_equal(viewer.field_values(sim2d, "speed"), np.linalg.norm(sim2d.velocities(), axis=1))
+    for name in ("speed", "pressure", "density", "y_plus"):
+        values = viewer.field_values(sim2d, name)
+        assert values.dtype == np.float64 and values.shape == (sim2d.n_particles,)
+        np.testing.assert_array_equal(values, sim2d.field_values(name))
+    with pytest.raises(ValueError, match="field 'temperature': expected one of speed, pressure, density"):
+        viewer.field_values(sim2d, "temperature")
+
+
 def test_fields_with_thermal_model_and_no_slip_wall():
     from taichi_sph.config import validate
 
