@@ -56,7 +56,8 @@ Nothing here touches a live simulation or Taichi: the frames (``particles.pvd``)
   pressure, density)``.
 
 :func:`picture` is the one drawing routine (numpy arrays in, an (H, W, 3) uint8 image out),
-used by :func:`render_run` for every frame and meant for pictures of a live state.
+used by :func:`render_run` for every frame and meant for pictures of a live state.  Field
+names and units come from :mod:`taichi_sph.fields`.
 """
 
 from __future__ import annotations
@@ -73,11 +74,11 @@ from pathlib import Path
 
 import numpy as np
 
-UNITS = {"speed": "m/s", "velocity": "m/s", "pressure": "Pa", "density": "kg/m3", "temperature": "K",
-         "y_plus": "-"}
-WALL_UNITS = {"pressure": "Pa", "shear": "Pa", "contacts": "-"}
+from . import fields
+from .colours import PERCENTILES, pad3, percentile_range
+from .fields import UNITS, WALL_UNITS, field_label  # noqa: F401  (UNITS, WALL_UNITS: names kept for callers)
+
 CAMERAS = ("xy", "xz", "yz", "iso")
-PERCENTILES = (1.0, 99.0)  # the robust colour range of colour_range()
 FPS_RANGE = (5.0, 30.0)
 SCENE_REGION = (0.84, 0.92)  # fractions of the width and height (from the lower left) the scene fits into
 BACKGROUND = (255, 255, 255)
@@ -124,8 +125,7 @@ def _read_mesh(path: Path):
 
 def _field_values(mesh, field: str) -> np.ndarray:
     """The scalar of `field` per point: speed = |velocity|, a vector array by its magnitude."""
-    data = mesh.point_data
-    a = np.asarray(data["velocity" if field == "speed" else field], dtype=float)
+    a = np.asarray(mesh.point_data[fields.array_name(field)], dtype=float)
     return np.linalg.norm(a, axis=1) if a.ndim == 2 else a
 
 
@@ -135,8 +135,7 @@ def _wall_values(mesh, field: str) -> np.ndarray:
 
 
 def _has_field(mesh, field: str) -> bool:
-    names = mesh.point_data.keys()
-    return ("velocity" in names) if field == "speed" else (field in names)
+    return fields.array_name(field) in mesh.point_data.keys()
 
 
 class _Run:
@@ -238,11 +237,10 @@ def _check_field(run: _Run, field) -> str:
 
 
 def _robust_range(samples: list[np.ndarray]) -> tuple[float, float]:
-    v = np.concatenate(samples) if samples else np.zeros(0)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
+    rng = percentile_range(np.concatenate(samples) if samples else np.zeros(0), PERCENTILES)
+    if rng is None:
         return 0.0, 1.0
-    lo, hi = (float(x) for x in np.percentile(v, PERCENTILES))
+    lo, hi = rng
     if not hi > lo:  # one value everywhere (e.g. a fluid at rest): a range around it
         lo, hi = (0.0, 1.0) if lo == 0.0 else (lo - 0.01 * abs(lo), hi + 0.01 * abs(hi))
     return lo, hi
@@ -408,25 +406,17 @@ def _time_decimals(times: list[float]) -> int:
 # the scene: one place that builds the picture
 
 
-def _pad3(a) -> np.ndarray:
-    a = np.asarray(a, float)
-    if a.ndim == 1:
-        a = a[None, :]
-    if a.shape[1] == 2:
-        a = np.concatenate([a, np.zeros((len(a), 1))], axis=1)
-    return a
-
-
 def _surface(points, cells):
     """A pv.PolyData of triangles (cells (F, 3)) or line segments (cells (F, 2))."""
     import pyvista as pv
 
     cells = np.asarray(cells, dtype=np.int64)
     if cells.size == 0:
-        return pv.PolyData(_pad3(points))
+        return pv.PolyData(pad3(points, float))
     k = cells.shape[1]
     flat = np.hstack([np.full((len(cells), 1), k, np.int64), cells]).ravel()
-    return pv.PolyData(_pad3(points), lines=flat) if k == 2 else pv.PolyData(_pad3(points), faces=flat)
+    pts = pad3(points, float)
+    return pv.PolyData(pts, lines=flat) if k == 2 else pv.PolyData(pts, faces=flat)
 
 
 def _box_corners(lo, hi) -> np.ndarray:
@@ -496,7 +486,7 @@ class _Scene:
         self.size = (int(size[0]), int(size[1]))
         self.title = title
         self.time_decimals = time_decimals
-        lo, hi = _pad3(domain[0])[0], _pad3(domain[1])[0]
+        lo, hi = pad3(np.atleast_2d(domain[0]), float)[0], pad3(np.atleast_2d(domain[1]), float)[0]
         if self.dim == 2:
             lo[2], hi[2] = -0.5 * self.s0, 0.5 * self.s0
         self.lo, self.hi = lo, hi
@@ -663,7 +653,7 @@ class _Scene:
 def _cloud(points, values):
     import pyvista as pv
 
-    pts = _pad3(points)
+    pts = pad3(points, float)
     cloud = pv.PolyData(pts)
     if values is not None:
         cloud.point_data["values"] = np.asarray(values, float).ravel()
@@ -717,12 +707,6 @@ def picture(points, values=None, *, dimension, element_size, domain, walls=(), t
         return scene.draw(_cloud(points, values), [None] * len(specs), time)
     finally:
         scene.close()
-
-
-def field_label(field: str) -> str:
-    """The colour bar title of a field, with its unit: "speed [m/s]"."""
-    unit = UNITS.get(field)
-    return f"{field} [{unit}]" if unit else field
 
 
 # --------------------------------------------------------------------------------------------
@@ -834,8 +818,7 @@ def render_run(run_dir, field: str = "speed", out=None, fps=None, size=(1280, 72
         specs = [{"mesh": _read_mesh(run.dir / first[p]), "closed": meta[p]["closed"]} for p in parts]
         for s in specs:
             s["mesh"].cell_data["values"] = _wall_values(s["mesh"], walls_field)
-        unit = WALL_UNITS.get(walls_field)
-        wlabel = f"wall {walls_field}" + (f" [{unit}]" if unit else "")
+        wlabel = fields.wall_field_label(walls_field)
     else:
         parts, specs, wlims, wlabel = [], [{"mesh": w_["mesh"], "closed": w_["closed"]} for w_ in walls], None, None
     poses = run.poses() if walls_field is None else {}
