@@ -7,7 +7,8 @@
     render_run("runs/dam_break_2d", out="pngs/")                      # pngs/frame_000000.png, ...
     render_run("runs/tank", walls_field="pressure")                   # walls coloured by their loads
 
-Nothing here touches a live simulation or Taichi: the frames (``particles.pvd``), the case
+render_run touches no live simulation and no Taichi (only :func:`picture_of` reads a live one,
+through its public read-out methods): the frames (``particles.pvd``), the case
 (``case.toml``), the walls (``geometry/``, ``wall_poses.csv``) and the wall loads
 (``walls.pvd``) are read as :mod:`taichi_sph.output` wrote them.  Rendering is offscreen
 (pyvista/VTK, no display needed).  Units: SI; the colour bar titles carry them.
@@ -56,8 +57,9 @@ Nothing here touches a live simulation or Taichi: the frames (``particles.pvd``)
   pressure, density)``.
 
 :func:`picture` is the one drawing routine (numpy arrays in, an (H, W, 3) uint8 image out),
-used by :func:`render_run` for every frame and meant for pictures of a live state.  Field
-names and units come from :mod:`taichi_sph.fields`.
+used by :func:`render_run` for every frame and by :func:`picture_of`, the picture of a live
+Simulation's current state (``picture_of(sim, "pressure")``).  Field names and units come from
+:mod:`taichi_sph.fields`.
 """
 
 from __future__ import annotations
@@ -707,6 +709,22 @@ def picture(points, values=None, *, dimension, element_size, domain, walls=(), t
         return scene.draw(_cloud(points, values), [None] * len(specs), time)
     finally:
         scene.close()
+
+
+def picture_of(sim, field: str = "speed", size=(960, 540), clim=None, **kwargs) -> np.ndarray:
+    """A picture of a live Simulation's current state, (H, W, 3) uint8 (offscreen, no display
+    needed): the elements coloured by `field` (see :func:`taichi_sph.fields.field_values`; a
+    field the simulation lacks is a ValueError) and the walls where they are now. Other
+    keywords go to :func:`picture` (camera, cmap, ...).
+    In a notebook: ``PIL.Image.fromarray(picture_of(sim))``, or matplotlib's ``imshow``."""
+    values = fields.field_values(sim, field)
+    rot, trans, *_ = sim.wall_poses(sim.time)
+    walls = [(pts @ rot[k].T + trans[k], cells, wg.side == "inside")
+             for k, (wg, (pts, cells)) in enumerate(zip(sim.wall_geometry, sim.wall_outlines().values()))]
+    cfg = sim.config
+    return picture(sim.positions(), values, dimension=sim.dim, element_size=cfg.method.element_size,
+                   domain=(cfg.domain.min, cfg.domain.max), walls=walls, title=cfg.case.name, time=sim.time,
+                   label=field_label(field), size=size, clim=clim, gravity=cfg.fluid.gravity, **kwargs)
 
 
 # --------------------------------------------------------------------------------------------

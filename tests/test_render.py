@@ -318,14 +318,14 @@ def test_run_with_render(tmp_path):
     assert iio.imread(out / "animation.mp4", plugin="FFMPEG", index=None).shape[0] == frames == 3
 
 
-def test_show_is_a_picture_of_the_live_state():
-    """Simulation.show(): the current state as an (H, W, 3) uint8 picture, not blank, the
+def test_picture_of_is_a_picture_of_the_live_state():
+    """render.picture_of(sim): the current state as an (H, W, 3) uint8 picture, not blank, the
     walls at their pose; a field the simulation lacks is a ValueError."""
     from taichi_sph import Simulation
 
     sim = Simulation.from_dict(copy.deepcopy(TINY_CASE), arch="cpu")
-    img = sim.show(size=(320, 240))
+    img = render.picture_of(sim, size=(320, 240))
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8
     assert _not_background(img) > 0.03 and _chromatic(_scene_part(img)).mean() > 0.005
     with pytest.raises(ValueError, match="temperature"):
-        sim.show("temperature")
+        render.picture_of(sim, "temperature")
