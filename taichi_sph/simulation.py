@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import backend, report
+from . import backend, fields, report
 from .builder import build
 from .config import CaseError, apply_overrides, load, toml_value, validate
 from .integrator import NO_PARTICLES
@@ -246,29 +246,9 @@ class Simulation:
         return self.probes.sample()
 
     def field_values(self, field: str) -> np.ndarray:
-        """(N,) values of a field of the current state: speed [m/s], pressure [Pa], density
-        [kg/m3], temperature [K] (thermal model), y_plus (NaN away from no-slip walls)."""
-        getters = {"speed": lambda: np.linalg.norm(self.velocities(), axis=1), "pressure": self.pressures,
-                   "density": self.densities, "y_plus": self.y_plus}
-        if self.thermal:
-            getters["temperature"] = self.temperatures
-        if field not in getters:
-            raise ValueError(f"field {field!r}: expected one of {', '.join(getters)}")
-        return np.asarray(getters[field](), float)
-
-    def show(self, field: str = "speed", size=(960, 540), clim=None, **kwargs):
-        """A picture of the current state, (H, W, 3) uint8 (offscreen, no display needed):
-        the elements coloured by `field` (see field_values) and the walls where they are now.
-        In a notebook: ``PIL.Image.fromarray(sim.show())``, or matplotlib's ``imshow``."""
-        from .render import field_label, picture
-
-        rot, trans, *_ = self.wall_poses(self.time)
-        walls = [(pts @ rot[k].T + trans[k], cells, wg.side == "inside")
-                 for k, (wg, (pts, cells)) in enumerate(zip(self.wall_geometry, self.wall_outlines().values()))]
-        return picture(self.positions(), self.field_values(field), dimension=self.dim,
-                       element_size=self.element_size, domain=(self.config.domain.min, self.config.domain.max),
-                       walls=walls, title=self.config.case.name, time=self.time, label=field_label(field),
-                       size=size, clim=clim, gravity=self.config.fluid.gravity, **kwargs)
+        """(N,) float values of an output field of the current state (:mod:`taichi_sph.fields`:
+        speed [m/s], pressure [Pa], density [kg/m3], temperature [K], y_plus)."""
+        return fields.field_values(self, field)
 
     # --- walls ----------------------------------------------------------------------
     def wall_poses(self, t: float):
