@@ -5,7 +5,7 @@
 
 For each case: build (wall voxelisation and cache reading timed), warm up (kernel compile),
 then time a number of steps, and the same number of launches of a kernel that does only
-the wall part of a step (every element against every wall surface, FluidModel.wall_force_on),
+the wall part of a step (every element against every wall surface, WallInteraction.force_on),
 alternately four times each, keeping the fastest of each.  The wall share is
 t_walls / t_step (an upper bound: the wall kernel pays its own launch).  Prints numbers;
 asserts nothing.

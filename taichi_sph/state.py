@@ -20,7 +20,7 @@ class ParticleState:
     - ``drho`` density rate from the last force evaluation [kg/(m^3 s)]
     - ``p``    pressure from the equation of state [Pa]
     - ``T``    temperature minus the reference temperature T_ref [K] and ``dTdt`` its rate
-               [K/s] (thermal model only; FluidModel.t_ref)
+               [K/s] (thermal model only; Constants.t_ref)
     """
 
     def __init__(self, dim: int, capacity: int, real, thermal: bool = False):

@@ -3,7 +3,7 @@
 u_x(y, t) = U exp(-nu k^2 t) sin(k y) in a doubly periodic box (exact for the
 incompressible Navier-Stokes equations); the SPH amplitude after 0.2 s must decay by
 the exact factor exp(-nu k^2 t) = 0.8209 within 0.5 %.  The pair sum is divided by its
-second moment on the initial lattice (FluidModel.diffusion_scale; Wendland 2D: 0.963).
+second moment on the initial lattice (Constants.diffusion_scale; Wendland 2D: 0.963).
 Measured: wendland 0.8208 (-0.003 %), wendland with the linear EOS 0.8208, quintic 0.8211
 (+0.03 %); before that scale wendland gave 0.827 (+0.7 %, i.e. 3.6 % too little viscosity).
 Cubic 0.764 (-7 %, a known defect that the scale does not touch, its moment being 0.9998;
