@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .walls.law_registry import THERMAL_WALLS
+
 MAX_SHIFT = 0.3  # largest gate-opening delay absorbed in T (Martin & Moyce comparisons)
 FIT_RANGE = (1.0, 3.0)  # T range of the front comparison
 SPEED_RANGE = (1.5, 3.0)  # T range of the front-speed comparison
@@ -294,7 +296,7 @@ def compare_heated_plate(run_dir) -> dict:
 
     run_dir = Path(run_dir)
     case = load(run_dir / "case.toml")
-    walls = [w for w in case.walls if w.thermal_boundary_type == "fixed_temperature"]
+    walls = [w for w in case.walls if THERMAL_WALLS[w.thermal_boundary_type].heats]
     if len(walls) != 2 or any(w.shape != "plane" for w in walls):
         raise ValueError(f"{case.source}: expected two fixed-temperature plane walls")
     hot, cold = sorted(walls, key=lambda w: -w.temperature)

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..backend import numpy_real
 from .build import outline
+from .law_registry import WALL_LAWS
 from .loads import face_loads
 
 
@@ -105,7 +106,7 @@ class WallHost:
         sums = [self._loads(m) for m in ("shear_sum", "utau_sum", "yplus_sum")]
         out = {}
         for k, w in enumerate(self.config.walls):
-            if w.boundary_type == "free_slip":
+            if not WALL_LAWS[w.boundary_type].no_slip:
                 out[w.name] = {"shear": 0.0, "u_tau": math.nan, "y_plus": math.nan, "contacts": 0}
             elif n is None or n[k] == 0:
                 out[w.name] = {"shear": math.nan, "u_tau": math.nan, "y_plus": math.nan, "contacts": 0}
