@@ -66,7 +66,8 @@ class Parts:
     warnings: list
 
 
-def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None) -> Parts:
+def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
+          scheme_class=WeaklyCompressibleScheme) -> Parts:
     """All parts of a run of the validated case `cfg` (see Simulation for the arguments)."""
     dim = cfg.case.dimension
     s0 = cfg.method.element_size
@@ -117,7 +118,7 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None) -> P
     walls = WallHost(cfg, geometry, wall_set, interaction, snapshot)
     midpoint = Midpoint(state, real)
     thin_walls = ThinWalls(dim, state, wall_set, cfg.walls, real)
-    scheme = WeaklyCompressibleScheme(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction)
+    scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction)
     stepper = Stepper(consts, params, state, grid, scheme, midpoint, real, interaction)
     probes = ProbeSet(dim, cfg.probes, state, grid, kernel, consts.mass, real, t_ref=consts.t_ref)
     initial = InitialState(x0, v0, rho0, temp0 if thermal else None)

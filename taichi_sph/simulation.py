@@ -41,12 +41,14 @@ class SimulationError(RuntimeError):
 
 
 class Simulation:
-    def __init__(self, config, arch: str = "auto", precision: str = "f32", wall_cache=None):
+    def __init__(self, config, arch: str = "auto", precision: str = "f32", wall_cache=None, scheme=None):
         """config: a validated case (:func:`taichi_sph.config.load`); arch: auto | cpu | gpu;
         precision: f32 | f64; wall_cache: folder for cached mesh distance fields (default
-        $TAICHI_SPH_CACHE_DIR or ~/.cache/taichi-sph/walls; False: no cache)."""
+        $TAICHI_SPH_CACHE_DIR or ~/.cache/taichi-sph/walls; False: no cache); scheme: a
+        subclass of :class:`taichi_sph.equations.scheme.WeaklyCompressibleScheme` with more
+        or other terms (None: the standard one)."""
         self.config = config
-        parts = build(config, arch, precision, wall_cache)
+        parts = build(config, arch, precision, wall_cache, **({"scheme_class": scheme} if scheme else {}))
         self._generation = backend.generation()
         self.backend = parts.backend
         self.consts = parts.consts
