@@ -6,7 +6,8 @@ when ``Simulation`` or ``SimulationError`` is first used, so the config, schema 
 output modules (and ``taichi-sph schema``) load quickly.
 """
 
-from .config import CaseError, load, validate  # noqa: F401
+from .config import load, validate  # noqa: F401
+from .errors import CaseError  # noqa: F401
 
 __version__ = "0.1.0"
 

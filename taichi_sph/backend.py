@@ -13,7 +13,7 @@ import os
 
 import taichi as ti
 
-from .config import BackendUnavailable
+from .errors import BackendUnavailable
 
 ARCHES = ("auto", "cpu", "gpu")
 PRECISIONS = ("f32", "f64")

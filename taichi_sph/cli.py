@@ -24,7 +24,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from .config import BackendUnavailable, CaseError, load
+from .config import load
+from .errors import BackendUnavailable, CaseError
 
 PROG = "taichi-sph"
 MACH_LIMIT = 0.1  # weakly compressible SPH keeps density errors ~Mach^2 below 1 %

@@ -19,16 +19,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from .errors import BackendUnavailable, CaseError  # noqa: F401  (also their old import paths)
 from .schema import REQUIRED, SECTION_BY_NAME, SECTIONS, Section
-
-
-class CaseError(ValueError):
-    """A case file (or dict) that cannot be run; the message names file and key."""
-
-
-class BackendUnavailable(ValueError):
-    """The asked-for arch cannot run here (bad input, not a run failure)."""
-
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
 

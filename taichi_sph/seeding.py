@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import CaseError
+
 WALL_CLEARANCE = 0.5  # lattice points kept at >= 0.5 s0 from every wall
 CLEARANCE_TOLERANCE = 1e-6  # relative to s0: a point exactly s0/2 away is kept
 
@@ -59,7 +61,6 @@ def seed(config, walls, warnings: list | None = None):
 
     Raises CaseError for a block that keeps no element; appends to `warnings` for a
     block that is not a whole number of spacings long (its far faces get a wider gap)."""
-    from .config import CaseError
     dim = config.case.dimension
     s0 = config.method.element_size
     fl = config.fluid

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import MeshError, WallInputError  # WallInputError: also its old import path
 from . import geometry as geo
 from .sdf import brick_diagonal, default_cache_dir, grid_extent, grid_shape, voxelise, voxelise_mesh
 
@@ -109,17 +110,13 @@ class Wall:
         return lo, hi
 
 
-class WallInputError(ValueError):
-    """A wall that cannot be built; the message names the file and the key."""
-
-
 def _where(cfg, k) -> str:
     return f"{cfg.source}: [[walls]] #{k + 1} ('{cfg.walls[k].name}')"
 
 
 def _mesh_wall(cfg, k, dim, warnings):
     """(side, shapes, mesh, chains) of a mesh wall; WallInputError for bad files."""
-    from .mesh import MeshError, is_watertight, load_mesh, prepare, slice_z0
+    from .mesh import is_watertight, load_mesh, prepare, slice_z0
 
     w = cfg.walls[k]
     where = _where(cfg, k)

@@ -12,11 +12,9 @@ import os
 import numpy as np
 import trimesh
 
+from ..errors import MeshError  # also its old import path
+
 SUFFIXES = (".stl", ".obj", ".ply")
-
-
-class MeshError(ValueError):
-    """A wall mesh file that cannot be used; the message names the file."""
 
 
 def euler_matrix(rotate_deg) -> np.ndarray:

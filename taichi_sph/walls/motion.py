@@ -60,7 +60,7 @@ Types and keys (`[walls.motion]`; every type also takes ``start_time``)
   last time on the last pose, both with zero velocity.
 - ``start_time``          number >= 0 [s], optional, default 0 (all types)
 
-Unknown keys and missing required keys raise :class:`taichi_sph.config.CaseError` with a
+Unknown keys and missing required keys raise :class:`taichi_sph.errors.CaseError` with a
 one-line message naming the file, the wall, the key and what is expected.
 """
 
@@ -75,7 +75,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import CaseError
+from ..errors import CaseError
 
 _J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
 
