@@ -12,6 +12,7 @@ import math
 import re
 import sys
 from dataclasses import make_dataclass
+from functools import partial
 from pathlib import Path
 
 if sys.version_info >= (3, 11):
@@ -19,7 +20,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from .errors import BackendUnavailable, CaseError  # noqa: F401  (also their old import paths)
+from .errors import BackendUnavailable, CaseError, Checker, where  # noqa: F401  (also their old import paths)
 from .schema import REQUIRED, SECTION_BY_NAME, SECTIONS, Section
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
@@ -42,25 +43,14 @@ CaseConfig.__doc__ = ("A validated case: one attribute per schema section (tuple
                       "plus `source` (file name or '<dict>'), `base_dir` and the `raw` dict.")
 
 
-def _where(section: Section, index: int | None, item: dict | None, key: str | None) -> str:
-    if section.array:
-        label = f"[[{section.name}]] #{index + 1}"
-        if item and isinstance(item.get("name"), str):
-            label += f" ('{item['name']}')"
-    else:
-        label = f"[{section.name}]"
-    return f"{label} {key}" if key else label
+def _where(section: Section, index: int | None, item, key: str | None = None) -> str:
+    """:func:`where` for an entry of a schema section as given (its name shown if it is a string)."""
+    name = item.get("name") if isinstance(item, dict) else None
+    return where(section.name, index, name if isinstance(name, str) else None, key, section.array)
 
 
-class _Checker:
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, where: str, expected: str, got=None, show_got: bool = True):
-        msg = f"{self.source}: {where}: expected {expected}"
-        if show_got:
-            msg += f", got {got!r}"
-        raise CaseError(msg)
+class _Checker(Checker):
+    """The checks of the schema's key kinds, on top of the shared message format."""
 
     @staticmethod
     def _is_number(v) -> bool:
@@ -145,11 +135,11 @@ class _Checker:
                           f"a key that applies to shape '{shape}' (this one is for {', '.join(key.shapes)})",
                           show_got=False)
         for key in section.keys:
-            where = _where(section, index, item, key.name)
+            at = _where(section, index, item, key.name)
             if key.name in item:
-                out[key.name] = self.value(where, key, item[key.name], dim)
+                out[key.name] = self.value(at, key, item[key.name], dim)
             elif key.default is REQUIRED and (not key.shapes or shape in key.shapes):
-                self.fail(where, f"this key to be set ({key.doc})", show_got=False)
+                self.fail(at, f"this key to be set ({key.doc})", show_got=False)
             elif key.shapes and shape not in key.shapes:
                 out[key.name] = None  # a key of another shape
             else:
@@ -165,14 +155,14 @@ def validate(raw: dict, source: str = "<dict>", base_dir: Path | None = None) ->
     for name in raw:
         if name not in SECTION_BY_NAME:
             known = ", ".join(s.name for s in SECTIONS)
-            chk.fail(f"[{name}]", f"no such section (known sections: {known})", show_got=False)
+            chk.fail(where(name), f"no such section (known sections: {known})", show_got=False)
     case_raw = raw.get("case")
     if not isinstance(case_raw, dict):
-        chk.fail("[case]", "a [case] table with name, dimension, end_time, output_interval", case_raw)
+        chk.fail(where("case"), "a [case] table with name, dimension, end_time, output_interval", case_raw)
     dim_key = SECTION_BY_NAME["case"].key("dimension")
     if "dimension" not in case_raw:
-        chk.fail("[case] dimension", "this key to be set (2 or 3)", show_got=False)
-    dim = chk.value("[case] dimension", dim_key, case_raw["dimension"], 2)
+        chk.fail(where("case", key="dimension"), "this key to be set (2 or 3)", show_got=False)
+    dim = chk.value(where("case", key="dimension"), dim_key, case_raw["dimension"], 2)
 
     values = {}
     for s in SECTIONS:
@@ -180,15 +170,15 @@ def validate(raw: dict, source: str = "<dict>", base_dir: Path | None = None) ->
         if s.array:
             if item is None:
                 if s.required:
-                    chk.fail(f"[[{s.name}]]", "at least one entry", show_got=False)
+                    chk.fail(where(s.name, array=True), "at least one entry", show_got=False)
                 item = []
             if not isinstance(item, list):
-                chk.fail(f"[[{s.name}]]", "an array of tables ([[...]])", item)
+                chk.fail(where(s.name, array=True), "an array of tables ([[...]])", item)
             values[s.name] = tuple(_CLASSES[s.name](**chk.table(s, it, i, dim)) for i, it in enumerate(item))
         else:
             if item is None:
                 if s.required:
-                    chk.fail(f"[{s.name}]", "this section to be present", show_got=False)
+                    chk.fail(where(s.name), "this section to be present", show_got=False)
                 item = {}
             values[s.name] = chk.table(s, item, None, dim)
 
@@ -207,95 +197,95 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
     lo, hi = dom["min"], dom["max"]
     for a in range(dim):
         if not hi[a] > lo[a]:
-            chk.fail("[domain] max", f"each component greater than [domain] min {list(lo)}", list(hi))
+            chk.fail(where("domain", key="max"), f"each component greater than [domain] min {list(lo)}", list(hi))
     if dom["periodic"] is None:
         dom["periodic"] = (False,) * dim
     s0 = method["element_size"]
     radius = method["kernel_distance_factor"] * s0
     if method["kernel_distance_factor"] < 1.0:
-        chk.fail("[method] kernel_distance_factor", "a factor >= 1 (the support must reach the nearest neighbours)",
-                 method["kernel_distance_factor"])
+        chk.fail(where("method", key="kernel_distance_factor"),
+                 "a factor >= 1 (the support must reach the nearest neighbours)", method["kernel_distance_factor"])
     for a in range(dim):
         if hi[a] - lo[a] < s0:
-            chk.fail("[method] element_size", f"a spacing smaller than the domain extent along axis {a} "
-                                              f"({hi[a] - lo[a]:g} m)", s0)
+            chk.fail(where("method", key="element_size"), f"a spacing smaller than the domain extent along "
+                                                          f"axis {a} ({hi[a] - lo[a]:g} m)", s0)
         if dom["periodic"][a] and (hi[a] - lo[a]) < 3 * radius:
-            chk.fail("[domain] periodic", f"a periodic axis at least 3 kernel radii long ({3 * radius:g} m) "
-                                          f"along axis {a}", list(dom["periodic"]))
+            chk.fail(where("domain", key="periodic"), f"a periodic axis at least 3 kernel radii long "
+                                                      f"({3 * radius:g} m) along axis {a}", list(dom["periodic"]))
 
     blocks = v["fluid_blocks"]
     sec = SECTION_BY_NAME["fluid_blocks"]
     wall_names = {w.name: w for w in v["walls"]}
     for i, b in enumerate(blocks):
-        where = _where(sec, i, None, None)
+        at = partial(_where, sec, i, None)  # at(key): the location of this block's key
         if b.inside_wall is not None:
             w = wall_names.get(b.inside_wall)
             if w is None:
-                chk.fail(where + " inside_wall", "the name of a wall of this case (" +
+                chk.fail(at("inside_wall"), "the name of a wall of this case (" +
                          (", ".join(wall_names) or "there are none") + ")", b.inside_wall)
             if w.fluid_side not in (None, "inside") or w.shape in ("plane", "polyline"):
-                chk.fail(where + " inside_wall", f"a closed wall holding fluid inside (wall '{w.name}' has "
+                chk.fail(at("inside_wall"), f"a closed wall holding fluid inside (wall '{w.name}' has "
                          f"shape '{w.shape}', fluid_side {w.fluid_side or 'default'!r})", b.inside_wall)
             if w.shape in ("sphere", "cylinder", "mesh", "polygon") and w.fluid_side is None:
-                chk.fail(where + " inside_wall", f"wall '{w.name}' to declare fluid_side = \"inside\"", b.inside_wall)
+                chk.fail(at("inside_wall"), f"wall '{w.name}' to declare fluid_side = \"inside\"", b.inside_wall)
             if (b.min is None) != (b.max is None):
-                chk.fail(where + " min/max", "both or neither of min and max with inside_wall", show_got=False)
+                chk.fail(at("min/max"), "both or neither of min and max with inside_wall", show_got=False)
             if b.min is None:
                 continue
         elif b.min is None or b.max is None:
-            chk.fail(where + (" min" if b.min is None else " max"),
+            chk.fail(at("min" if b.min is None else "max"),
                      "this key to be set (or inside_wall, to fill a closed wall)", show_got=False)
         for a in range(dim):
             if not b.max[a] > b.min[a]:
-                chk.fail(where + " max", f"each component greater than min {list(b.min)}", list(b.max))
+                chk.fail(at("max"), f"each component greater than min {list(b.min)}", list(b.max))
             tol = 1e-9 * (hi[a] - lo[a])
             if b.min[a] < lo[a] - tol or b.max[a] > hi[a] + tol:
-                chk.fail(where + " min/max", f"a block inside the domain {list(lo)}..{list(hi)}",
+                chk.fail(at("min/max"), f"a block inside the domain {list(lo)}..{list(hi)}",
                          f"{list(b.min)}..{list(b.max)}")
         if any((b.max[a] - b.min[a]) < s0 * (1 - 1e-6) for a in range(dim)):
-            chk.fail(where + " min/max", f"a block at least one element_size ({s0:g} m) wide on every axis",
+            chk.fail(at("min/max"), f"a block at least one element_size ({s0:g} m) wide on every axis",
                      f"{list(b.min)}..{list(b.max)}")
         for j in range(i):
             c = blocks[j]
             if c.min is None or b.inside_wall is not None or c.inside_wall is not None:
                 continue
             if all(b.min[a] < c.max[a] - 1e-12 and c.min[a] < b.max[a] - 1e-12 for a in range(dim)):
-                chk.fail(where, f"a block that does not overlap fluid block #{j + 1}", show_got=False)
+                chk.fail(at(), f"a block that does not overlap fluid block #{j + 1}", show_got=False)
 
     walls = v["walls"]
     sec = SECTION_BY_NAME["walls"]
     names = set()
     for i, w in enumerate(walls):
-        where = _where(sec, i, {"name": w.name}, None)
+        at = partial(_where, sec, i, {"name": w.name})
         if w.name in names:
-            chk.fail(where + " name", "a name not used by another wall", w.name)
+            chk.fail(at("name"), "a name not used by another wall", w.name)
         names.add(w.name)
         side = w.fluid_side
         changes = {}
         if w.shape == "box":
             for a in range(dim):
                 if not w.max[a] > w.min[a]:
-                    chk.fail(where + " max", f"each component greater than min {list(w.min)}", list(w.max))
+                    chk.fail(at("max"), f"each component greater than min {list(w.min)}", list(w.max))
             side = side or "inside"
         elif w.shape == "plane":
             if math.sqrt(sum(c * c for c in w.normal)) == 0.0:
-                chk.fail(where + " normal", "a non-zero vector pointing to the fluid", list(w.normal))
+                chk.fail(at("normal"), "a non-zero vector pointing to the fluid", list(w.normal))
             side = side or "outside"
             if side == "inside":
-                chk.fail(where + " fluid_side", "'outside' (the side the normal points to) or 'both' for a plane",
+                chk.fail(at("fluid_side"), "'outside' (the side the normal points to) or 'both' for a plane",
                          side)
         elif w.shape in ("sphere", "cylinder"):
             side = side or "outside"
             if side == "both":
-                chk.fail(where + " fluid_side", f"'inside' or 'outside' for a {w.shape} (a closed surface)", side)
+                chk.fail(at("fluid_side"), f"'inside' or 'outside' for a {w.shape} (a closed surface)", side)
             if w.shape == "cylinder" and math.sqrt(sum(c * c for c in w.axis)) == 0.0:
-                chk.fail(where + " axis", "a non-zero direction", list(w.axis))
+                chk.fail(at("axis"), "a non-zero direction", list(w.axis))
         elif w.shape == "mesh":
             path = Path(w.file)
             if not path.is_absolute():
                 path = (base_dir / path)
             if not path.is_file():
-                chk.fail(where + " file", f"an existing mesh file (relative to the case file's folder {base_dir})",
+                chk.fail(at("file"), f"an existing mesh file (relative to the case file's folder {base_dir})",
                          w.file)
             changes["file"] = str(path.resolve())
             changes["rotate"] = w.rotate or (0.0, 0.0, 0.0)
@@ -303,41 +293,41 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
             # side None: decided when the mesh is read (watertight: outside, open: both)
         elif w.shape == "polygon":
             if len(w.points) < 3:
-                chk.fail(where + " points", "at least 3 vertices for a polygon", [list(p) for p in w.points])
+                chk.fail(at("points"), "at least 3 vertices for a polygon", [list(p) for p in w.points])
             if side not in ("inside", "outside"):
-                chk.fail(where + " fluid_side", "'inside' (container) or 'outside' (obstacle) for a polygon", side)
+                chk.fail(at("fluid_side"), "'inside' (container) or 'outside' (obstacle) for a polygon", side)
         elif w.shape == "polyline":
             if len(w.points) < 2:
-                chk.fail(where + " points", "at least 2 vertices for a polyline", [list(p) for p in w.points])
+                chk.fail(at("points"), "at least 2 vertices for a polyline", [list(p) for p in w.points])
             side = side or "both"
             if side != "both":
-                chk.fail(where + " fluid_side", "'both' for an open polyline", side)
+                chk.fail(at("fluid_side"), "'both' for an open polyline", side)
         if w.shape in ("polygon", "polyline"):
             for p, q in zip(w.points, w.points[1:]):
                 if p == q:
-                    chk.fail(where + " points", "no two consecutive vertices equal", [list(p) for p in w.points])
+                    chk.fail(at("points"), "no two consecutive vertices equal", [list(p) for p in w.points])
         if w.voxel_size is not None and w.voxel_size > s0:
-            chk.fail(where + " voxel_size", f"a voxel no larger than element_size ({s0:g} m)", w.voxel_size)
+            chk.fail(at("voxel_size"), f"a voxel no larger than element_size ({s0:g} m)", w.voxel_size)
         if w.motion is not None:
             from .walls.motion import Motion
 
-            motion = Motion.from_config(w.motion, dim, base_dir, chk.source, w.name)
+            motion = Motion.from_config(w.motion, dim, base_dir, chk.source, w.name, index=i)
             if w.shape == "plane":
                 # its field covers the domain only, so it may move only along itself (a sliding plate)
                 n = [c / math.sqrt(sum(x * x for x in w.normal)) for c in w.normal]
                 if not motion.slides_along(n):
-                    chk.fail(where + " motion", "a motion that slides the plane along itself (translation or "
+                    chk.fail(at("motion"), "a motion that slides the plane along itself (translation or "
                              "oscillation perpendicular to its normal; in 3D a rotation about an axis along it); "
                              "model a plate that moves otherwise as a box", show_got=False)
             changes["motion"] = motion
         if w.thermal_boundary_type == "fixed_temperature" and w.temperature is None:
-            chk.fail(where + " temperature", "this key to be set with thermal_boundary_type = \"fixed_temperature\" "
+            chk.fail(at("temperature"), "this key to be set with thermal_boundary_type = \"fixed_temperature\" "
                      "(the wall temperature [K])", show_got=False)
         if w.thermal_boundary_type == "adiabatic" and w.temperature is not None:
-            chk.fail(where + " thermal_boundary_type", "\"fixed_temperature\" where a wall temperature is set "
+            chk.fail(at("thermal_boundary_type"), "\"fixed_temperature\" where a wall temperature is set "
                      "(an adiabatic wall has none)", w.thermal_boundary_type)
         if w.distance_floor_factor > w.tangential_distance_factor:
-            chk.fail(where + " distance_floor_factor", f"a floor no larger than tangential_distance_factor "
+            chk.fail(at("distance_floor_factor"), f"a floor no larger than tangential_distance_factor "
                      f"({w.tangential_distance_factor:g})", w.distance_floor_factor)
         walls = walls[:i] + (_replace(w, fluid_side=side, voxel_size=w.voxel_size or 0.5 * s0, **changes),) \
             + walls[i + 1:]
@@ -352,7 +342,7 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
         for key in ("specific_heat", "thermal_conductivity", "initial_temperature"):
             if fluid[key] is None:
                 k = SECTION_BY_NAME["fluid"].key(key)
-                chk.fail(f"[fluid] {key}", f"this key to be set with [thermal] enabled = true "
+                chk.fail(where("fluid", key=key), f"this key to be set with [thermal] enabled = true "
                          f"({k.doc.split(';')[0]} [{k.unit}])", show_got=False)
         for i, w in enumerate(walls):
             if w.thermal_boundary_type == "fixed_temperature" and w.boundary_type == "no_slip_turbulent":
@@ -374,12 +364,12 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
     sec = SECTION_BY_NAME["probes"]
     names = set()
     for i, p in enumerate(v["probes"]):
-        where = _where(sec, i, {"name": p.name}, None)
+        at = partial(_where, sec, i, {"name": p.name})
         if p.name in names:
-            chk.fail(where + " name", "a name not used by another probe", p.name)
+            chk.fail(at("name"), "a name not used by another probe", p.name)
         names.add(p.name)
         if any(not lo[a] <= p.position[a] <= hi[a] for a in range(dim)):
-            chk.fail(where + " position", f"a point inside the domain {list(lo)}..{list(hi)}", list(p.position))
+            chk.fail(at("position"), f"a point inside the domain {list(lo)}..{list(hi)}", list(p.position))
 
 
 def _replace(obj, **changes):

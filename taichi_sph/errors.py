@@ -9,9 +9,14 @@ prints it and exits with status 2.  :class:`SimulationError` and
 :class:`ViewerUnavailable` are RuntimeErrors.  The old import paths
 (``taichi_sph.config.CaseError``, ``taichi_sph.walls.mesh.MeshError``, ...) name the
 same classes.
+
+Input errors name where they are the same way, with :func:`where` (``[fluid] viscosity``,
+``[[walls]] #2 ('tank') motion.type``) and :class:`Checker`.
 """
 
 from __future__ import annotations
+
+from typing import NoReturn
 
 
 class CaseError(ValueError):
@@ -44,3 +49,48 @@ class RenderWarning(UserWarning):
 
 class ViewerUnavailable(RuntimeError):
     """No window can be shown (no display, or the window system refused); one-line message."""
+
+
+# --------------------------------------------------------------------------- locations
+
+def where(section: str, index: int | None = None, name: str | None = None, key: str | None = None,
+          array: bool = False) -> str:
+    """Where in a case an input error is, as every message names it: the section, for an
+    entry of an ``[[array]]`` section its number (``index + 1``) and name, then the key.
+
+    >>> where("fluid", key="viscosity")
+    '[fluid] viscosity'
+    >>> where("walls", 1, "tank", "motion.type", array=True)
+    "[[walls]] #2 ('tank') motion.type"
+    >>> where("walls", name="tank", key="motion", array=True)  # the number unknown
+    "[[walls]] 'tank' motion"
+    >>> where("fluid_blocks", 0, array=True)
+    '[[fluid_blocks]] #1'
+
+    ``index`` and ``name`` (None: not shown) apply to array sections only.
+    """
+    if array:
+        label = f"[[{section}]]"
+        if index is not None:
+            label += f" #{index + 1}" + (f" ('{name}')" if name is not None else "")
+        elif name is not None:
+            label += f" '{name}'"
+    else:
+        label = f"[{section}]"
+    return f"{label} {key}" if key else label
+
+
+class Checker:
+    """Raises the one-line :class:`CaseError` of an input check, ``<source>: <where>: <text>``
+    (``source``: the case file, or ``<dict>``; ``where``: usually from :func:`where`)."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def error(self, where: str, text: str) -> NoReturn:
+        raise CaseError(f"{self.source}: {where}: {text}")
+
+    def fail(self, where: str, expected: str, got=None, show_got: bool = True) -> NoReturn:
+        """``<source>: <where>: expected <expected>, got <got!r>``; without ``, got ...`` when
+        ``show_got`` is false."""
+        self.error(where, f"expected {expected}" + (f", got {got!r}" if show_got else ""))

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import CaseError
+from .errors import CaseError, where
 
 WALL_CLEARANCE = 0.5  # lattice points kept at >= 0.5 s0 from every wall
 CLEARANCE_TOLERANCE = 1e-6  # relative to s0: a point exactly s0/2 away is kept
@@ -53,6 +53,11 @@ def block_box(cfg, block, walls):
     return np.maximum(b[0], lo), np.minimum(b[1], hi)
 
 
+def _at(config, k, key=None) -> str:
+    """'<case file>: [[fluid_blocks]] #k key', the start of the messages about block k."""
+    return f"{config.source}: {where('fluid_blocks', k, key=key, array=True)}"
+
+
 def seed(config, walls, warnings: list | None = None):
     """(positions, velocities, densities, temperatures [K]) as float64 arrays (the
     temperatures: each block's `temperature`, else the fluid's initial one, else NaN when
@@ -68,16 +73,15 @@ def seed(config, walls, warnings: list | None = None):
     gnorm = np.linalg.norm(g)
     xs, vs, rs, ts = [], [], [], []
     for k, block in enumerate(config.fluid_blocks):
-        where = f"{config.source}: [[fluid_blocks]] #{k + 1}"
         lo, hi = block_box(config, block, walls)
         if block.inside_wall is not None and np.any(hi - lo < s0 * (1 - WHOLE_TOLERANCE)):
-            raise CaseError(f"{where} inside_wall: expected a wall whose inside within the domain is at least "
-                            f"one element_size ({s0:g} m) wide on every axis")
+            raise CaseError(f"{_at(config, k, 'inside_wall')}: expected a wall whose inside within the domain is at "
+                            f"least one element_size ({s0:g} m) wide on every axis")
         counts = lattice_counts(lo, hi, s0)
         gaps = [(b - a) - n * s0 for a, b, n in zip(lo, hi, counts)]
         if warnings is not None and block.inside_wall is None and any(
                 g > WHOLE_TOLERANCE * s0 * n for g, n in zip(gaps, counts)):
-            warnings.append(f"{where}: the block is not a whole number of element_size ({s0:g} m) long "
+            warnings.append(f"{_at(config, k)}: the block is not a whole number of element_size ({s0:g} m) long "
                             f"(left over per axis: {', '.join(f'{g:.3g}' for g in gaps)} m); the gap at its "
                             f"max faces is wider than s0/2")
         pts = lattice(lo, hi, s0)
@@ -87,8 +91,8 @@ def seed(config, walls, warnings: list | None = None):
             keep &= d >= (WALL_CLEARANCE - CLEARANCE_TOLERANCE) * s0
         pts = pts[keep]
         if len(pts) == 0:
-            raise CaseError(f"{where} min/max: expected a block with room for fluid, but every lattice point "
-                            f"is within s0/2 of a wall or on its solid side")
+            raise CaseError(f"{_at(config, k, 'min/max')}: expected a block with room for fluid, but every lattice "
+                            f"point is within s0/2 of a wall or on its solid side")
         rho = np.full(len(pts), fl.density)
         if block.hydrostatic and gnorm > 0 and len(pts):
             up = -g / gnorm

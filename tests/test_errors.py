@@ -2,13 +2,17 @@
 its old import paths too; and no import cycle inside the package. No Taichi."""
 
 import ast
+import builtins
+import copy
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from conftest import TINY_CASE
 from taichi_sph import errors
+from taichi_sph.config import validate
 
 PKG = Path(__file__).resolve().parents[1] / "taichi_sph"
 
@@ -26,12 +30,18 @@ def _module_name(path: Path) -> str:
 MODULES = {_module_name(p): p for p in sorted(PKG.rglob("*.py"))}
 
 
+def _is_exception_name(name: str) -> bool:
+    known = getattr(errors, name, None) or getattr(builtins, name, None)
+    return name.endswith(("Error", "Warning", "Exception")) or (
+        isinstance(known, type) and issubclass(known, BaseException))
+
+
 def _exception_classes(path: Path):
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ClassDef):
             for b in node.bases:
                 name = b.id if isinstance(b, ast.Name) else b.attr if isinstance(b, ast.Attribute) else ""
-                if name.endswith(("Error", "Warning", "Exception")) or hasattr(errors, name):
+                if _is_exception_name(name):
                     yield node.name
                     break
 
@@ -115,3 +125,39 @@ def test_no_import_cycle_in_the_package():
         if m not in state:
             visit(m, [m])
     assert "taichi_sph.config" not in graph["taichi_sph.walls.motion"]
+
+
+# --------------------------------------------------------------------------- locations
+
+@pytest.mark.parametrize("args, kw, text", [
+    (("fluid",), {"key": "viscosity"}, "[fluid] viscosity"),
+    (("case",), {}, "[case]"),
+    (("walls", 1, "tank", "motion.type"), {"array": True}, "[[walls]] #2 ('tank') motion.type"),
+    (("walls",), {"name": "tank", "key": "motion", "array": True}, "[[walls]] 'tank' motion"),
+    (("walls",), {"key": "motion", "array": True}, "[[walls]] motion"),
+    (("fluid_blocks", 0), {"array": True}, "[[fluid_blocks]] #1"),
+    (("fluid_blocks", 2, None, "min/max"), {"array": True}, "[[fluid_blocks]] #3 min/max"),
+    (("probes",), {"array": True}, "[[probes]]"),
+])
+def test_where_names_section_entry_and_key(args, kw, text):
+    assert errors.where(*args, **kw) == text
+
+
+def test_checker_message_format():
+    chk = errors.Checker("case.toml")
+    with pytest.raises(errors.CaseError, match=r"^case\.toml: \[fluid\] viscosity: expected a number >= 0 "
+                                               r"\[Pa s\], got -1\.0$"):
+        chk.fail(errors.where("fluid", key="viscosity"), "a number >= 0 [Pa s]", -1.0)
+    with pytest.raises(errors.CaseError, match=r"^case\.toml: \[\[walls\]\]: expected at least one entry$"):
+        chk.fail(errors.where("walls", array=True), "at least one entry", show_got=False)
+    with pytest.raises(errors.CaseError, match=r"^case\.toml: \[case\]: free text$"):
+        chk.error("[case]", "free text")
+
+
+def test_motion_errors_of_a_case_name_the_wall_by_number_and_name():
+    raw = copy.deepcopy(TINY_CASE)
+    raw["walls"].append({"name": "paddle", "shape": "box", "min": [0.1, 0.1], "max": [0.2, 0.2],
+                         "fluid_side": "outside", "motion": {"type": "translation"}})
+    with pytest.raises(errors.CaseError) as exc:
+        validate(raw, "case.toml")
+    assert str(exc.value).startswith("case.toml: [[walls]] #2 ('paddle') motion.velocity: missing"), exc.value

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import MeshError, WallInputError  # WallInputError: also its old import path
+from ..errors import MeshError, WallInputError, where  # WallInputError: also its old import path
 from . import geometry as geo
 from .sdf import brick_diagonal, default_cache_dir, grid_extent, grid_shape, voxelise, voxelise_mesh
 
@@ -110,8 +110,9 @@ class Wall:
         return lo, hi
 
 
-def _where(cfg, k) -> str:
-    return f"{cfg.source}: [[walls]] #{k + 1} ('{cfg.walls[k].name}')"
+def _at(cfg, k, key=None) -> str:
+    """'<case file>: [[walls]] #k ('name') key', the start of the messages about wall k."""
+    return f"{cfg.source}: {where('walls', k, cfg.walls[k].name, key, array=True)}"
 
 
 def _mesh_wall(cfg, k, dim, warnings):
@@ -119,18 +120,18 @@ def _mesh_wall(cfg, k, dim, warnings):
     from .mesh import is_watertight, load_mesh, prepare, slice_z0
 
     w = cfg.walls[k]
-    where = _where(cfg, k)
+    at_file = _at(cfg, k, "file")
     try:
         tm = load_mesh(w.file, w.scale, w.rotate, w.translate)
         side = w.fluid_side or ("outside" if is_watertight(tm) else "both")
         if w.fluid_side is None and side == "both":
-            warnings.append(f"{where} file: {w.file} is not watertight, so the wall is an open surface with fluid "
+            warnings.append(f"{at_file}: {w.file} is not watertight, so the wall is an open surface with fluid "
                             f"on both sides; set fluid_side = \"outside\" or \"inside\" to have it repaired into "
                             f"a solid (or refused)")
         tm, notes = prepare(tm, w.file, want_closed=side != "both")
-        warnings.extend(f"{where} file: {n}" for n in notes)
+        warnings.extend(f"{at_file}: {n}" for n in notes)
         if side != "both" and tm.body_count > 1:
-            warnings.append(f"{where} file: {w.file} has {tm.body_count} separate closed bodies; where bodies "
+            warnings.append(f"{at_file}: {w.file} has {tm.body_count} separate closed bodies; where bodies "
                             f"overlap, the overlap counts as outside the solid (the sign is the parity of "
                             f"crossings): merge overlapping parts into one solid")
         if dim == 3:
@@ -138,11 +139,11 @@ def _mesh_wall(cfg, k, dim, warnings):
             return side, [mesh], mesh, []
         chains = slice_z0(tm, w.file)
     except MeshError as exc:
-        raise WallInputError(f"{where} file: {exc}") from None
+        raise WallInputError(f"{at_file}: {exc}") from None
     shapes = []
     for pts, closed in chains:
         if side != "both" and not closed:
-            raise WallInputError(f"{where} file: expected the section z = 0 of a closed mesh to be closed loops; "
+            raise WallInputError(f"{at_file}: expected the section z = 0 of a closed mesh to be closed loops; "
                                  f"it has an open chain (fluid_side = 'both' treats the mesh as an open surface)")
         shapes.append(geo.Polygon(pts) if closed else geo.Polyline(pts))
     if side != "both" and len(shapes) > 1:
@@ -211,7 +212,7 @@ def _check_reaches_domain(cfg, k, wall, margin) -> None:
             _, phi = s.shape.closest(corners)
             misses = bool(np.all(phi > margin) or np.all(phi < -margin))
         if misses:
-            raise WallInputError(f"{_where(cfg, k)}: expected a wall that reaches the domain {list(cfg.domain.min)}.."
+            raise WallInputError(f"{_at(cfg, k)}: expected a wall that reaches the domain {list(cfg.domain.min)}.."
                                  f"{list(cfg.domain.max)}; it is farther than the contact range from it")
 
 

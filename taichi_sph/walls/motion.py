@@ -75,7 +75,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CaseError
+from ..errors import Checker, where
 
 _J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
 
@@ -110,19 +110,22 @@ def _corners(lo, hi) -> np.ndarray:
 
 # --------------------------------------------------------------------------- validation
 
-class _Where:
-    """Builds the one-line CaseError messages: '<source>: [[walls]] 'name' motion.key: ...'."""
+class _MotionCheck(Checker):
+    """The checks of one wall's motion table; messages '<source>: [[walls]] #2 ('name') motion.key: ...'
+    (without the number when it is not known: '[[walls]] 'name' motion.key')."""
 
-    def __init__(self, source: str, wall_name):
-        self.source = source
-        self.label = f"[[walls]] '{wall_name}' motion" if wall_name else "[[walls]] motion"
+    def __init__(self, source: str, wall_name, index: int | None = None):
+        super().__init__(source)
+        self.wall_name, self.index = wall_name or None, index
 
-    def fail(self, key: str | None, text: str):
-        where = f"{self.label}.{key}" if key else self.label
-        raise CaseError(f"{self.source}: {where}: {text}")
+    def at(self, key: str | None = None) -> str:
+        return where("walls", self.index, self.wall_name, f"motion.{key}" if key else "motion", array=True)
+
+    def refuse(self, key: str | None, text: str):
+        self.error(self.at(key), text)
 
     def expected(self, key: str, what: str, got):
-        self.fail(key, f"expected {what}, got {got!r}")
+        self.fail(self.at(key), what, got)
 
     @staticmethod
     def is_number(v) -> bool:
@@ -203,29 +206,30 @@ class Motion:
 
     @classmethod
     def from_config(cls, cfg, dim: int, base_dir=None, source: str = "<dict>",
-                    wall_name: str | None = None) -> "Motion":
+                    wall_name: str | None = None, index: int | None = None) -> "Motion":
         """Validate a `[walls.motion]` table (a dict, or an object with the keys as attributes)
         and build its motion. ``base_dir``: the case file's folder (``table`` files are relative
-        to it; default the working directory). Raises :class:`CaseError`."""
-        w = _Where(source, wall_name)
+        to it; default the working directory); ``source``, ``wall_name`` and ``index`` (the
+        wall's place in [[walls]], from 0) name it in messages. Raises :class:`CaseError`."""
+        w = _MotionCheck(source, wall_name, index)
         if dim not in (2, 3):
-            w.fail(None, f"expected dimension 2 or 3, got {dim!r}")
+            w.refuse(None, f"expected dimension 2 or 3, got {dim!r}")
         raw = cfg
         cfg = _plain(cfg)
         if cfg is None:
-            w.fail(None, f"expected a [walls.motion] table, got {raw!r}")
+            w.refuse(None, f"expected a [walls.motion] table, got {raw!r}")
         kind = cfg.get("type")
         if kind not in cls.KEYS:
-            w.fail("type", "expected one of " + ", ".join(f"'{t}'" for t in cls.TYPES)
+            w.refuse("type", "expected one of " + ", ".join(f"'{t}'" for t in cls.TYPES)
                    + (f", got {kind!r}" if "type" in cfg else ", missing"))
         required, optional = cls.KEYS[kind]
         known = required + optional
         for key in cfg:
             if key not in known:
-                w.fail(str(key), f"unknown key for type '{kind}'; known keys: " + ", ".join(known))
+                w.refuse(str(key), f"unknown key for type '{kind}'; known keys: " + ", ".join(known))
         for key in required:
             if key not in cfg:
-                w.fail(key, f"missing: required for type '{kind}' (required keys: {', '.join(required)})")
+                w.refuse(key, f"missing: required for type '{kind}' (required keys: {', '.join(required)})")
 
         start = w.number(cfg, "start_time", "s", nonneg=True, default=0.0)
         center = w.vector(cfg, "center", dim, "m") if "center" in cfg else None
@@ -384,21 +388,21 @@ class _Oscillation(Motion):
         return abs(float(np.dot(self.direction, normal))) <= tol
 
 
-def _read_table(path: Path, dim: int, w: _Where):
+def _read_table(path: Path, dim: int, w: _MotionCheck):
     """Parse a motion CSV; returns times (n,), displacements (n, D), angles (n,) or (n, 3) [deg]."""
     names = _TABLE_COLUMNS[dim]
     head = ", ".join(names)
 
     def fail(line, text):
-        where = f"{path}" + (f", line {line}" if line else "")
-        w.fail("file", f"{where}: {text}")
+        place = f"{path}" + (f", line {line}" if line else "")
+        w.refuse("file", f"{place}: {text}")
 
     try:
         text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
-        w.fail("file", f"expected an existing CSV file, no such file: {path}")
+        w.refuse("file", f"expected an existing CSV file, no such file: {path}")
     except (IsADirectoryError, PermissionError, UnicodeDecodeError, OSError) as exc:
-        w.fail("file", f"expected a readable CSV text file, cannot read {path}: {type(exc).__name__}")
+        w.refuse("file", f"expected a readable CSV text file, cannot read {path}: {type(exc).__name__}")
 
     header_seen = False
     rows, lines = [], []
@@ -410,7 +414,7 @@ def _read_table(path: Path, dim: int, w: _Where):
         if not header_seen:
             got = [_UNIT_SUFFIX.sub("", c).lower() for c in cells]
             if got != list(names):
-                if all(_Where.is_number(_to_float(c)) for c in cells):
+                if all(_MotionCheck.is_number(_to_float(c)) for c in cells):
                     fail(n, f"expected a header row '{head}' before the numbers, got {s!r}")
                 fail(n, f"expected the header row '{head}' ({dim}D), got {s!r}")
             header_seen = True
@@ -455,7 +459,7 @@ def _to_float(c: str):
 class _Table(Motion):
     type = "table"
 
-    def __init__(self, dim, start_time, center, times, disp, angles_deg, path, w: _Where | None = None):
+    def __init__(self, dim, start_time, center, times, disp, angles_deg, path, w: _MotionCheck | None = None):
         super().__init__(dim, start_time, center)
         self.file = Path(path)
         self.times = np.asarray(times, dtype=float)
