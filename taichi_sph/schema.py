@@ -20,6 +20,9 @@ class Key:
     doc: str = ""
     choices: tuple = ()
     shapes: tuple = ()  # walls only: the shapes this key applies to (empty: all)
+    types: tuple = ()  # walls.motion only: the motion types that take this key (empty: all); required by
+    #                    each of them when the default is REQUIRED
+    required_by: tuple = ()  # walls.motion only: types that require this key although it has a default
 
 
 @dataclass(frozen=True)
@@ -211,7 +214,8 @@ SECTIONS = (
 
 MOTION_TYPES = ("translation", "rotation", "oscillation", "table")
 
-# documentation of the [walls.motion] sub-table; taichi_sph.walls.motion validates it
+# the [walls.motion] sub-table: its keys, and (`types`, `required_by`) which motion type takes and
+# requires which; taichi_sph.walls.motion validates it against MOTION_KEYS, derived below
 MOTION = Section("walls.motion", "Prescribed rigid motion of a wall (optional). The distance field stays in the "
                                  "wall's own frame; the wall's velocity at the contact point enters v_rel of (2-49) "
                                  "and (2-51..2-54). Loads and torques stay in `walls.csv`; the torque is about "
@@ -220,22 +224,40 @@ MOTION = Section("walls.motion", "Prescribed rigid motion of a wall (optional). 
                                  "velocity acts.", (
     Key("type", "choice", unit="-", doc="`translation`, `rotation`, `oscillation` (sinusoidal translation) or "
                                         "`table` (piecewise linear poses from a file).", choices=MOTION_TYPES),
-    Key("velocity", "vec", unit="m/s", doc="translation: constant velocity."),
+    Key("velocity", "vec", unit="m/s", doc="translation: constant velocity.", types=("translation",)),
     Key("center", "vec", None, "m", "rotation: required, the point the axis passes through; other types: the "
-                                    "torque reference and (table) the point the angles turn about; default origin."),
-    Key("axis", "vec3", None, "-", "rotation: axis direction, right-handed (3D; in 2D [0, 0, 1], the default)."),
+                                    "torque reference and (table) the point the angles turn about; default origin.",
+        required_by=("rotation",)),
+    Key("axis", "vec3", None, "-", "rotation: axis direction, right-handed (3D; in 2D [0, 0, 1], the default).",
+        types=("rotation",)),
     Key("angular_velocity", "float", unit="rad/s", doc="rotation: angular velocity about `axis` (2D: "
-                                                       "counter-clockwise positive)."),
-    Key("amplitude", "pos_float", unit="m", doc="oscillation: displacement amplitude A."),
-    Key("frequency", "pos_float", unit="Hz", doc="oscillation: frequency f; x(t) = A sin(2 pi f t + phase) direction."),
-    Key("direction", "vec", unit="-", doc="oscillation: direction of the displacement (any length > 0)."),
-    Key("phase", "float", 0.0, "deg", "oscillation: phase."),
+                                                       "counter-clockwise positive).", types=("rotation",)),
+    Key("amplitude", "pos_float", unit="m", doc="oscillation: displacement amplitude A.", types=("oscillation",)),
+    Key("frequency", "pos_float", unit="Hz", doc="oscillation: frequency f; x(t) = A sin(2 pi f t + phase) direction.",
+        types=("oscillation",)),
+    Key("direction", "vec", unit="-", doc="oscillation: direction of the displacement (any length > 0).",
+        types=("oscillation",)),
+    Key("phase", "float", 0.0, "deg", "oscillation: phase.", types=("oscillation",)),
     Key("file", "path", unit="-", doc="table: CSV relative to the case file; `#` comments, a header row, then "
                                       "2D `time, x, y, angle` or 3D `time, x, y, z, rx, ry, rz` [s, m, deg] "
                                       "(displacement, and rotation about `center`, 3D as intrinsic x-y-z Euler "
-                                      "angles); linear between rows, held before the first and after the last."),
+                                      "angles); linear between rows, held before the first and after the last.",
+        types=("table",)),
     Key("start_time", "nonneg_float", 0.0, "s", "The wall rests in its initial pose until this time."),
 ), required=False)
+
+
+def _motion_keys(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(required, optional) keys of a motion type, from MOTION: the required ones in schema order;
+    the optional ones too, but the type's own keys before those every type takes."""
+    taken = [k for k in MOTION.keys if not k.types or kind in k.types]
+    required = tuple(k.name for k in taken if kind in k.required_by or k.default is REQUIRED)
+    optional = [k for k in taken if k.name not in required]
+    return required, tuple(k.name for k in sorted(optional, key=lambda k: not k.types))
+
+
+#: motion type -> (required keys, optional keys) of its `[walls.motion]` table
+MOTION_KEYS = {kind: _motion_keys(kind) for kind in MOTION_TYPES}
 
 SECTION_BY_NAME = {s.name: s for s in SECTIONS}
 
@@ -267,7 +289,7 @@ def markdown() -> str:
         out.append("|---|---|---|---|---|")
         for k in s.keys:
             if k.default is REQUIRED:
-                default = "required" if s is not MOTION or k.name == "type" else "required by its type"
+                default = "required by its type" if k.types else "required"
             elif k.default is None:
                 default = "see meaning"
             else:

@@ -412,3 +412,20 @@ def test_keys_table_and_no_taichi():
     code = "import sys, taichi_sph.walls.motion; print('taichi' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr
+
+
+def test_keys_table_is_the_schemas():
+    """Motion.KEYS is derived from schema.MOTION: every schema key is taken by some type, every type's
+    keys are schema keys, and the type key's choices are the types."""
+    from taichi_sph.schema import MOTION, MOTION_KEYS
+
+    assert Motion.KEYS is MOTION_KEYS
+    assert Motion.TYPES == MOTION.key("type").choices == tuple(Motion.KEYS)
+    names = [k.name for k in MOTION.keys]
+    taken = {key for req, opt in Motion.KEYS.values() for key in req + opt}
+    assert taken == set(names)
+    for kind, (req, opt) in Motion.KEYS.items():
+        assert not set(req) & set(opt), kind
+        assert list(req) == [n for n in names if n in req], kind  # schema order
+    assert Motion.KEYS["rotation"][0] == ("type", "center", "angular_velocity")
+    assert Motion.KEYS["oscillation"][1] == ("phase", "center", "start_time")

@@ -21,31 +21,22 @@ Conventions (D = 2 or 3, all SI)
   for an oscillation with phase 0, and for a table whose first row is zero.
 - A wall without motion (``Motion.static(dim)``): rot = I, trans = 0, lin = 0, spin = 0.
 
-Types and keys (`[walls.motion]`; every type also takes ``start_time``)
-----------------------------------------------------------------------
-- ``type = "translation"``: constant velocity, ``d = velocity * tau``.
+Types (`[walls.motion]` ``type``)
+---------------------------------
+The keys of each type, their units and defaults, and which are required, are those of the
+schema, :data:`taichi_sph.schema.MOTION` (``taichi-sph schema`` prints it); ``Motion.KEYS``
+lists them per type. What they do:
 
-  - ``velocity``          D numbers [m/s], required
-  - ``center``            D numbers [m], optional (torque reference only), default origin
-- ``type = "rotation"``: constant angular velocity about an axis through ``center``,
-  ``R = R(axis, angular_velocity * tau)``, d = 0.
-
-  - ``center``            D numbers [m], required: a point of the axis
-  - ``angular_velocity``  number [rad/s], required, right-handed about ``axis``
-  - ``axis``              3 numbers [-], optional, any length > 0, default [0, 0, 1];
-    in 2D only [0, 0, 1] or [0, 0, -1] (the latter turns clockwise for angular_velocity > 0)
-- ``type = "oscillation"``: sinusoidal translation,
-  ``d = amplitude * sin(2 pi frequency tau + phase) * direction``.
-
-  - ``amplitude``         number > 0 [m], required
-  - ``frequency``         number > 0 [Hz], required
-  - ``direction``         D numbers [-], required, any length > 0 (normalised)
-  - ``phase``             number [deg], optional, default 0
-  - ``center``            D numbers [m], optional (torque reference only), default origin
-- ``type = "table"``: poses read from a CSV file.
-
-  - ``file``              string, required: CSV path, relative to the case file's folder
-  - ``center``            D numbers [m], optional, default origin: the point the angles turn about
+- ``translation``: constant velocity, ``d = velocity * tau``; ``center`` is only the torque
+  reference.
+- ``rotation``: constant angular velocity about an axis through ``center``,
+  ``R = R(axis, angular_velocity * tau)``, d = 0. ``axis`` may have any length > 0; in 2D it
+  may only be [0, 0, 1] or [0, 0, -1] (the latter turns clockwise for angular_velocity > 0).
+- ``oscillation``: sinusoidal translation,
+  ``d = amplitude * sin(2 pi frequency tau + phase) * direction``, ``phase`` in degrees,
+  ``direction`` of any length > 0 (normalised); ``center`` is only the torque reference.
+- ``table``: poses read from the CSV ``file``, relative to the case file's folder;
+  ``center`` is the point the angles turn about.
 
   The file: blank lines and lines starting with ``#`` are skipped; then a header row of the
   column names (a unit suffix such as ``time [s]`` is allowed); then comma-separated numeric
@@ -58,7 +49,7 @@ Types and keys (`[walls.motion]`; every type also takes ``start_time``)
   3D: the shortest rotation, w = log(R1 R0^T) / (t1 - t0)); the velocity is the slope of the
   current row interval [t_k, t_k+1). Before the first time the first pose is held, from the
   last time on the last pose, both with zero velocity.
-- ``start_time``          number >= 0 [s], optional, default 0 (all types)
+- ``start_time`` (every type): the clock above.
 
 Unknown keys and missing required keys raise :class:`taichi_sph.errors.CaseError` with a
 one-line message naming the file, the wall, the key and what is expected.
@@ -76,6 +67,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import Checker, where
+from ..schema import MOTION_KEYS, MOTION_TYPES
 
 _J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
 
@@ -176,14 +168,9 @@ class Motion:
     Attributes: ``type`` (str), ``dim``, ``start_time`` [s], ``center`` ((D,) [m] or None).
     """
 
-    #: type -> (required keys, optional keys) of the `[walls.motion]` table
-    KEYS = {
-        "translation": (("type", "velocity"), ("center", "start_time")),
-        "rotation": (("type", "center", "angular_velocity"), ("axis", "start_time")),
-        "oscillation": (("type", "amplitude", "frequency", "direction"), ("phase", "center", "start_time")),
-        "table": (("type", "file"), ("center", "start_time")),
-    }
-    TYPES = tuple(KEYS)
+    #: type -> (required keys, optional keys) of the `[walls.motion]` table, from the schema
+    KEYS = MOTION_KEYS
+    TYPES = MOTION_TYPES
 
     type = "static"
 
