@@ -25,7 +25,8 @@ import warnings
 from pathlib import Path
 
 from . import fields
-from .config import BackendUnavailable, CaseError, load
+from .config import load
+from .errors import BackendUnavailable, CaseError
 
 PROG = "taichi-sph"
 MACH_LIMIT = 0.1  # weakly compressible SPH keeps density errors ~Mach^2 below 1 %

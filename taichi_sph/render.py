@@ -78,6 +78,7 @@ import numpy as np
 
 from . import fields
 from .colours import PERCENTILES, pad3, percentile_range
+from .errors import RenderError, RenderWarning
 from .fields import UNITS, WALL_UNITS, field_label  # noqa: F401  (UNITS, WALL_UNITS: names kept for callers)
 
 CAMERAS = ("xy", "xz", "yz", "iso")
@@ -91,14 +92,6 @@ WALL_OPACITY_3D = {True: 0.25, False: 1.0}
 SPHERE_SCALE = math.sqrt(2.0)  # drawn diameter / s0: the circle around an element's s0 x s0 square
 VIEW_ANGLE = 30.0  # deg, vertical, of the perspective cameras
 _SAMPLE_CAP = 2_000_000  # values pooled over all frames for the percentiles
-
-
-class RenderError(ValueError):
-    """Bad arguments or an unusable run directory; the one-line message names the argument."""
-
-
-class RenderWarning(UserWarning):
-    """Something adjusted on the way, e.g. the size rounded up to even numbers for an mp4."""
 
 
 # --------------------------------------------------------------------------------------------

@@ -20,7 +20,8 @@ import numpy as np
 
 from . import backend, fields, report
 from .builder import build
-from .config import CaseError, apply_overrides, load, toml_value, validate
+from .config import apply_overrides, load, toml_value, validate
+from .errors import CaseError, SimulationError
 from .integrator import NO_PARTICLES
 
 # keys that `set()` may change on a built simulation (no recompilation, no reallocation)
@@ -34,10 +35,6 @@ RUNTIME_KEYS = {
     ("fluid", "specific_heat"), ("fluid", "thermal_conductivity"),
 }
 NO_STATIC_LIMIT = 1e30  # [s] passed to the step when no static limit applies
-
-
-class SimulationError(RuntimeError):
-    """The run cannot go on (non-finite values, every element lost)."""
 
 
 class Simulation:

@@ -62,6 +62,7 @@ import numpy as np
 
 from . import fields as _fields
 from .colours import PERCENTILES, percentile_range
+from .errors import ViewerUnavailable
 
 FIELD_ORDER = _fields.FIELD_ORDER
 UNITS = {name: f.unit for name, f in _fields.FIELDS.items()}
@@ -85,10 +86,6 @@ _VIRIDIS = np.array([
     (0.172719, 0.448791, 0.557885), (0.127568, 0.566949, 0.550556), (0.157851, 0.683765, 0.501686),
     (0.369214, 0.788888, 0.382914), (0.678489, 0.863742, 0.189503), (0.993248, 0.906157, 0.143936),
 ])
-
-
-class ViewerUnavailable(RuntimeError):
-    """No window can be shown (no display, or the window system refused); one-line message."""
 
 
 # --- fields and colours ------------------------------------------------------------------
