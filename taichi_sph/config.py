@@ -22,6 +22,7 @@ else:  # pragma: no cover
 
 from .errors import BackendUnavailable, CaseError, Checker, where  # noqa: F401  (also their old import paths)
 from .schema import REQUIRED, SECTION_BY_NAME, SECTIONS, Section
+from .walls.law_registry import THERMAL_WALLS, WALL_LAWS
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
 
@@ -320,10 +321,11 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
                              "oscillation perpendicular to its normal; in 3D a rotation about an axis along it); "
                              "model a plate that moves otherwise as a box", show_got=False)
             changes["motion"] = motion
-        if w.thermal_boundary_type == "fixed_temperature" and w.temperature is None:
+        heats = THERMAL_WALLS[w.thermal_boundary_type].heats
+        if heats and w.temperature is None:
             chk.fail(at("temperature"), "this key to be set with thermal_boundary_type = \"fixed_temperature\" "
                      "(the wall temperature [K])", show_got=False)
-        if w.thermal_boundary_type == "adiabatic" and w.temperature is not None:
+        if not heats and w.temperature is not None:
             chk.fail(at("thermal_boundary_type"), "\"fixed_temperature\" where a wall temperature is set "
                      "(an adiabatic wall has none)", w.thermal_boundary_type)
         if w.distance_floor_factor > w.tangential_distance_factor:
@@ -335,7 +337,7 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
 
     fluid = v["fluid"]
     for i, w in enumerate(walls):
-        if w.boundary_type != "free_slip" and fluid["viscosity"] <= 0.0:
+        if WALL_LAWS[w.boundary_type].no_slip and fluid["viscosity"] <= 0.0:
             chk.fail(_where(sec, i, {"name": w.name}, "boundary_type"),
                      "'free_slip' with [fluid] viscosity = 0 (the no-slip laws need mu > 0)", w.boundary_type)
     if v["thermal"]["enabled"]:
@@ -345,7 +347,7 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
                 chk.fail(where("fluid", key=key), f"this key to be set with [thermal] enabled = true "
                          f"({k.doc.split(';')[0]} [{k.unit}])", show_got=False)
         for i, w in enumerate(walls):
-            if w.thermal_boundary_type == "fixed_temperature" and w.boundary_type == "no_slip_turbulent":
+            if THERMAL_WALLS[w.thermal_boundary_type].heats and w.boundary_type == "no_slip_turbulent":
                 from .walls.wall_laws import thermal_sublayer_y_plus
 
                 pr = fluid["viscosity"] * fluid["specific_heat"] / fluid["thermal_conductivity"]

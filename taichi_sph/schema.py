@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .walls.law_registry import THERMAL_WALLS, WALL_LAWS
+
 REQUIRED = object()  # sentinel: the key has no default
 
 
@@ -42,8 +44,8 @@ class Section:
 
 KERNELS = ("wendland", "cubic", "quintic")
 EOS = ("tait", "linear")
-BOUNDARY_TYPES = ("free_slip", "no_slip_laminar", "no_slip_turbulent")
-THERMAL_BOUNDARY_TYPES = ("adiabatic", "fixed_temperature")
+BOUNDARY_TYPES = tuple(WALL_LAWS)  # the wall-law registry names the choices
+THERMAL_BOUNDARY_TYPES = tuple(THERMAL_WALLS)
 WALL_SHAPES = ("box", "plane", "sphere", "cylinder", "mesh", "polygon", "polyline")
 FLUID_SIDES = ("inside", "outside", "both")
 PROBE_QUANTITIES = ("pressure", "velocity", "density", "temperature")
