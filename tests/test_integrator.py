@@ -30,10 +30,10 @@ CASE = {
 }
 
 
-def probe_state(dt: float) -> np.ndarray:
-    raw = copy.deepcopy(CASE)
-    raw["method"]["fixed_time_step"] = dt
-    sim = Simulation.from_dict(raw, arch="cpu", precision="f64")
+def probe_state(sim, dt: float) -> np.ndarray:
+    """Probe values at T_END of the vortex stepped at the fixed step dt [s] (one build, reset)."""
+    sim.reset()
+    sim.set("method.fixed_time_step", dt)
     x = sim.positions()
     k = 2 * np.pi / L
     sim.state.v.from_numpy(np.stack([U * np.sin(k * x[:, 0]) * np.cos(k * x[:, 1]),
@@ -47,8 +47,11 @@ def probe_state(dt: float) -> np.ndarray:
 @pytest.fixture(scope="module")
 def errors():
     try:
-        ref = probe_state(REFERENCE_STEP)
-        return [np.abs(probe_state(dt) - ref).max() for dt in STEPS]
+        raw = copy.deepcopy(CASE)
+        raw["method"]["fixed_time_step"] = REFERENCE_STEP
+        sim = Simulation.from_dict(raw, arch="cpu", precision="f64")
+        ref = probe_state(sim, REFERENCE_STEP)
+        return [np.abs(probe_state(sim, dt) - ref).max() for dt in STEPS]
     finally:
         backend.init("cpu", "f32")
 
