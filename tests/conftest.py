@@ -1,4 +1,7 @@
-"""The tiny 2D case of the output and CLI tests: builds and runs in a few seconds on the CPU."""
+"""The tiny 2D case of the output and CLI tests (builds and runs in a few seconds on the CPU)
+and the test tiers."""
+
+import pytest
 
 from taichi_sph.config import to_toml
 
@@ -30,3 +33,20 @@ def write_case(path, raw) -> str:
     """Write a raw case dict as TOML; return the path as a string."""
     path.write_text(to_toml(raw))
     return str(path)
+
+
+# --- test tiers (markers registered in pyproject.toml) -----------------------------------
+TIERS = ("unit", "smoke", "validation")
+
+
+@pytest.hookimpl(tryfirst=True)  # before `-m` deselects, so that `-m unit` sees the marks
+def pytest_collection_modifyitems(config, items):
+    """Every test has exactly one tier: `smoke` and `validation` are marked where they are
+    written, everything else is `unit`."""
+    for item in items:
+        tiers = [t for t in TIERS if item.get_closest_marker(t) is not None]
+        if not tiers:
+            item.add_marker(pytest.mark.unit)
+        elif len(tiers) > 1:
+            raise pytest.UsageError(f"{item.nodeid}: expected exactly one tier marker, got {', '.join(tiers)}")
+

@@ -16,6 +16,7 @@ def test_import_does_not_initialise_taichi():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
+@pytest.mark.validation  # three builds and a re-initialisation: 40 s (baseline)
 def test_simulations_one_after_another_and_reinit():
     a = Simulation.from_dict(TINY_CASE, arch="cpu")
     b = Simulation.from_dict(TINY_CASE, arch="cpu")

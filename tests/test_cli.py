@@ -45,6 +45,7 @@ def cli_run(case_file, tmp_path_factory):
     return code, out, err, cwd / "runs" / "tiny"
 
 
+@pytest.mark.validation  # reads the module's `taichi-sph run`: 13 s to run it (baseline)
 def test_run_succeeds_into_the_default_directory(cli_run):
     code, out, err, run_dir = cli_run
     assert code == 0, err
@@ -56,6 +57,7 @@ def test_run_succeeds_into_the_default_directory(cli_run):
     assert "stopped" in out and "end_time" in out and "runs/tiny (3 frames)" in out  # the summary block
 
 
+@pytest.mark.validation  # reads the module's `taichi-sph run`: 13 s to run it (baseline)
 def test_set_takes_effect_and_is_recorded(cli_run):
     *_, run_dir = cli_run
     summary = json.loads((run_dir / "summary.json").read_text())
@@ -63,6 +65,7 @@ def test_set_takes_effect_and_is_recorded(cli_run):
     assert "element_size = 0.025" in (run_dir / "case.toml").read_text()
 
 
+@pytest.mark.validation  # reads the module's `taichi-sph run`: 13 s to run it (baseline)
 def test_progress_goes_to_stderr(cli_run):
     _, out, err, _ = cli_run
     lines = [line for line in err.splitlines() if "particle-steps/s" in line]
@@ -78,6 +81,7 @@ def test_info(case_file):
         assert text in out, text
 
 
+@pytest.mark.validation  # a build: 11 s (baseline)
 def test_a_failing_run_exits_1_and_keeps_its_files(case_file, tmp_path, monkeypatch):
     def step(self, max_dt=None):
         raise SimulationError("non-finite velocity, acceleration or density in 1 element(s)")

@@ -18,6 +18,8 @@ from scipy.optimize import brentq
 from taichi_sph import Simulation
 from taichi_sph.walls.contact import stiffness
 
+pytestmark = pytest.mark.validation  # single-element contact runs, 13-22 s each (baseline)
+
 S0 = 0.01  # m
 C = 10.0  # m/s
 G = 9.81  # m/s2

@@ -13,6 +13,8 @@ import pytest
 from taichi_sph import Simulation
 from taichi_sph.validation import front_fit, load_martin_moyce
 
+pytestmark = pytest.mark.validation  # the 2D dam break to T = 3.2: 49 s (baseline)
+
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "cases" / "dam_break_2d.toml"
 A, G = 1.0, 9.81  # column width [m], gravity [m/s2]

@@ -14,6 +14,8 @@ import pytest
 from taichi_sph import Simulation
 from taichi_sph.validation import front_fit, load_martin_moyce
 
+pytestmark = pytest.mark.validation  # the 3D dam break to T = 3.2: 84 s (baseline)
+
 ROOT = Path(__file__).resolve().parents[1]
 A, G = 0.3, 9.81  # column width [m], gravity [m/s2]
 T_SAMPLES = np.round(np.arange(0.1, 3.21, 0.1), 3)

@@ -15,6 +15,8 @@ import pytest
 from taichi_sph import Simulation
 from taichi_sph.config import load
 
+pytestmark = pytest.mark.validation  # two 3 s settling runs: 76 + 78 s (baseline)
+
 CASE = Path(__file__).resolve().parents[1] / "cases" / "hydrostatic_tank_2d.toml"
 RHO, G, H = 1000.0, 9.81, 1.0  # kg/m3, m/s2, initial depth [m]
 Z = np.round(np.arange(0.0, 0.96, 0.05), 3)  # probe heights [m]

@@ -30,6 +30,7 @@ def test_unrunnable_case_names_the_key(change, needle):
     assert needle in str(err.value) and "\n" not in str(err.value)
 
 
+@pytest.mark.validation  # builds: 13.7 s (baseline)
 def test_warnings():
     sim = build(lambda r: (r["method"].update(fixed_time_step=0.01, element_size=0.03)))
     text = " ".join(sim.warnings)
@@ -37,6 +38,7 @@ def test_warnings():
     assert "[[fluid_blocks]] #1" in text and "whole number" in text
 
 
+@pytest.mark.validation  # a build and a step: 13.2 s (baseline)
 def test_set_changes_runtime_parameters_only():
     sim = build(lambda r: None)
     sim.set("fluid.viscosity", 2e-3)

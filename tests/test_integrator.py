@@ -12,6 +12,8 @@ import pytest
 
 from taichi_sph import Simulation, backend
 
+pytestmark = pytest.mark.validation  # Taylor-Green runs at several steps: 66 s (baseline)
+
 L, S0, U, T_END = 0.4, 0.02, 1.0, 0.03  # box [m], spacing [m], velocity scale [m/s], end [s]
 STEPS = (4e-4, 2e-4, 1e-4)  # s
 REFERENCE_STEP = 2.5e-5  # s

@@ -23,6 +23,8 @@ import trimesh
 
 from taichi_sph import Simulation
 
+pytestmark = pytest.mark.validation  # mesh-wall simulations, 23-100 s each (baseline, loaded 2 cores)
+
 ROOT = Path(__file__).resolve().parents[1]
 S0 = 0.02
 CUBE = 0.1 * 1.5  # [m] edge after scaling
@@ -52,7 +54,6 @@ def inside_cube(x):
     return np.all(np.abs(local) < CUBE / 2, axis=1)
 
 
-@pytest.mark.slow
 def test_no_element_enters_the_obstacle_mesh():
     sim = Simulation.from_dict(_obstacle_case(), arch="cpu", wall_cache=False)
     assert inside_cube(sim.positions()).sum() == 0
@@ -72,7 +73,6 @@ def funnel_radius(z):
     return np.where(z > Z_SPOUT, R_SPOUT + (z - Z_SPOUT) / (Z_TOP - Z_SPOUT) * (R_TOP - R_SPOUT), R_SPOUT)
 
 
-@pytest.mark.slow
 def test_funnel_keeps_the_water_inside():
     # half the shipped sound speed halves the cost; this test counts crossings of the wall,
     # which the contact prevents at either speed (the density accuracy is not tested here)

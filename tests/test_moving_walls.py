@@ -103,6 +103,7 @@ def _plate_case():
     return raw
 
 
+@pytest.mark.validation  # 41 s (baseline)
 def test_element_resting_on_a_rising_plate_is_carried():
     sim = Simulation.from_dict(_plate_case(), arch="cpu")
     assert sim.n_particles == 1
@@ -132,7 +133,7 @@ def paddle_torques():
     return out
 
 
-@pytest.mark.slow
+@pytest.mark.validation  # 98 s (baseline, the fixture)
 @pytest.mark.parametrize("omega", [2.0, -2.0])
 def test_rotating_paddle_torque_opposes_rotation(paddle_torques, omega):
     tz = paddle_torques[omega]
@@ -141,6 +142,7 @@ def test_rotating_paddle_torque_opposes_rotation(paddle_torques, omega):
     assert abs(mean) > 5 * se, (mean, se)
 
 
+@pytest.mark.validation  # 12.5 s (baseline: a build)
 def test_seeding_uses_the_pose_at_t0():
     """An oscillation with phase 90 deg starts displaced by its amplitude: the fluid is seeded
     around the wall where it is at t = 0, not where the geometry is written."""

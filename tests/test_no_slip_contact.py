@@ -41,6 +41,8 @@ from scipy.integrate import solve_ivp
 from taichi_sph import Simulation
 from taichi_sph.walls.wall_laws import Y_PLUS_VISCOUS, u_tau, wall_shear_stress, y_plus
 
+pytestmark = pytest.mark.validation  # sliding-element runs in 2D and 3D: 74 s (baseline)
+
 S0 = 0.01  # m
 RHO, MU = 1000.0, 1.0  # kg/m3, Pa s: nu = 1e-3 m2/s
 G = 9.81  # m/s2, pressing the elements onto their walls

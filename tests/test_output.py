@@ -72,6 +72,7 @@ def test_pvd_is_a_collection_pyvista_reads(tmp_path):
 
 
 # --- a run -----------------------------------------------------------------------------------------
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_frames_read_back(run):
     out, summary, *_ = run
     files = sorted((out / "frames").glob("*.vtp"))
@@ -86,6 +87,7 @@ def test_frames_read_back(run):
         assert np.all(mesh.point_data["density"] > 900)
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_pvd_lists_every_frame_in_time_order(run):
     out, *_ = run
     sets = ET.parse(out / "particles.pvd").getroot().find("Collection").findall("DataSet")
@@ -96,6 +98,7 @@ def test_pvd_lists_every_frame_in_time_order(run):
     assert pv.get_reader(out / "particles.pvd").number_time_points == 3
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_probe_history(run):
     out, *_ = run
     header, rows = _csv(out / "probes.csv")
@@ -106,6 +109,7 @@ def test_probe_history(run):
     assert float(rows[0][1]) > 0  # hydrostatic pressure near the bottom at the start
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_wall_history(run):
     out, _, _, (forces, contacts, _) = run
     header, rows = _csv(out / "walls.csv")
@@ -120,6 +124,7 @@ def test_wall_history(run):
     assert float(last[7]) == 0.0 and float(last[8]) == 0.0 and last[9] == last[10] == "nan"
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_summary(run):
     out, summary, _, (_, _, steps) = run
     assert json.loads((out / "summary.json").read_text()) == summary
@@ -140,11 +145,13 @@ def test_summary(run):
     assert summary["max_mach"] >= np.linalg.norm(last["velocity"], axis=1).max() / c * (1 - 1e-6)
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_case_toml_is_the_effective_case(run):
     out, *_ = run
     assert load(out / "case.toml").raw == TINY_CASE
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_progress_reports(run):
     _, summary, reports, _ = run
     assert len(reports) == summary["steps"]
@@ -166,6 +173,7 @@ def _failing_step(exc):
     (SimulationError("non-finite velocity, acceleration or density in 3 element(s)"), "nan"),
     (KeyboardInterrupt(), "interrupted"),
 ])
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_a_stopped_run_still_writes_its_summary(run, sim, monkeypatch, tmp_path, exc, stopped):
     monkeypatch.setattr(sim, "step", _failing_step(exc))
     summary = run_case(sim, tmp_path, end_time=sim.time + 0.01)
@@ -176,6 +184,7 @@ def test_a_stopped_run_still_writes_its_summary(run, sim, monkeypatch, tmp_path,
         assert "non-finite" in summary["message"]
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_every_particle_lost(run, sim, monkeypatch, tmp_path):
     monkeypatch.setattr(sim, "step", _failing_step(SimulationError("every element has left the domain")))
     monkeypatch.setattr(Simulation, "n_particles", property(lambda self: 0))
@@ -183,6 +192,7 @@ def test_every_particle_lost(run, sim, monkeypatch, tmp_path):
     assert summary["stopped"] == "all_particles_lost" and summary["particles_lost"] == TINY_PARTICLES
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_an_unexpected_error_is_raised_after_the_summary(run, sim, monkeypatch, tmp_path):
     monkeypatch.setattr(sim, "step", _failing_step(RuntimeError("boom")))
     with pytest.raises(RuntimeError, match="boom"):
@@ -191,6 +201,7 @@ def test_an_unexpected_error_is_raised_after_the_summary(run, sim, monkeypatch, 
     assert summary["stopped"] == "error" and "boom" in summary["message"]
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_frames_off_and_stale_frames_removed(run, sim, monkeypatch, tmp_path):
     (tmp_path / "frames").mkdir()
     (tmp_path / "frames" / "frame_000099.vtp").write_text("stale")
@@ -204,6 +215,7 @@ def test_frames_off_and_stale_frames_removed(run, sim, monkeypatch, tmp_path):
     assert len(_csv(tmp_path / "probes.csv")[1]) == 2  # start and end
 
 
+@pytest.mark.validation  # reads the module's run (or steps its simulation on): 29 s to run it (baseline)
 def test_wall_geometry_and_poses_for_renderers(run):
     """geometry/walls.json lists each wall with its surface file; the tank's outline is its
     four sides (2D segments); wall_poses.csv has one row per frame, the identity for a wall

@@ -115,6 +115,7 @@ def _grey(img, level, tol=12):
     return (np.abs(a - level).max(axis=-1) <= tol)
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_mp4_has_every_frame_at_the_requested_size_without_display(dam, tmp_path, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     calls = []
@@ -129,6 +130,7 @@ def test_mp4_has_every_frame_at_the_requested_size_without_display(dam, tmp_path
         assert _not_background(_scene_part(img)) > 0.03  # measured 0.10 in the PNGs
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_gif_has_every_frame(dam, tmp_path):
     out = render_run(dam, out=tmp_path / "dam.gif", size=SMALL, fps=10)
     frames = iio.imread(out, index=None)
@@ -136,6 +138,7 @@ def test_gif_has_every_frame(dam, tmp_path):
     assert iio.immeta(out)["duration"] == 100  # ms, 10 fps
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_png_sequence_is_not_blank_and_the_fluid_changes_colour(pngs):
     files = sorted(pngs.glob("frame_*.png"))
     assert [f.name for f in files] == [f"frame_{i:06d}.png" for i in range(N_FRAMES)]
@@ -152,6 +155,7 @@ def test_png_sequence_is_not_blank_and_the_fluid_changes_colour(pngs):
     assert c1[1] - c0[1] > 50  # greener
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_still_of_the_last_frame(dam, pngs, tmp_path):
     out = render_run(dam, out=tmp_path / "still.png", frame=-1)
     img = iio.imread(out)
@@ -163,6 +167,7 @@ def test_still_of_the_last_frame(dam, pngs, tmp_path):
     assert [f.name for f in one.iterdir()] == ["frame_000000.png"]
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_colour_range_is_fixed_over_the_animation(dam, tmp_path, monkeypatch):
     import pyvista as pv
 
@@ -189,6 +194,7 @@ def test_colour_range_is_fixed_over_the_animation(dam, tmp_path, monkeypatch):
     assert colour_range(dam, "pressure", clim="-10,500") == (-10.0, 500.0)
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_moving_wall_is_drawn_at_its_pose(dam, pngs):
     rows = list(csv.DictReader(open(dam / "wall_poses.csv")))
     assert len(rows) == N_FRAMES
@@ -207,6 +213,7 @@ def test_moving_wall_is_drawn_at_its_pose(dam, pngs):
     assert shift == pytest.approx(rise * px_per_m, rel=0.15)  # measured 41.0 px, 42.75 expected
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_walls_coloured_by_their_pressure(dam, tank3d, tmp_path):
     plain = iio.imread(render_run(dam, out=tmp_path / "plain.png", size=SMALL))
     loads = iio.imread(render_run(dam, out=tmp_path / "loads.png", size=SMALL, walls_field="pressure"))
@@ -220,6 +227,7 @@ def test_walls_coloured_by_their_pressure(dam, tank3d, tmp_path):
         render_run(tank3d, out=tmp_path / "x.png", walls_field="pressure")
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_bad_arguments_raise_render_error(dam, tmp_path):
     with pytest.raises(RenderError) as exc:
         render_run(dam, field="temperature", out=tmp_path / "x.mp4")
@@ -249,6 +257,7 @@ def test_bad_arguments_raise_render_error(dam, tmp_path):
     assert not list(tmp_path.glob("x.*"))
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_3d_still_and_odd_size_video(tank3d, tmp_path):
     img = iio.imread(render_run(tank3d, out=tmp_path / "iso.png", size=SMALL))
     part = _scene_part(img)
@@ -261,6 +270,7 @@ def test_3d_still_and_odd_size_video(tank3d, tmp_path):
     assert iio.imread(out, plugin="FFMPEG", index=None).shape == (2, 122, 162, 3)
 
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_renders_in_a_process_without_display(dam, tmp_path):
     out = tmp_path / "sub.png"
     code = textwrap.dedent(f"""
@@ -290,6 +300,7 @@ def test_picture_of_arrays():
 
 # --- the command line and the live picture -------------------------------------------------------
 
+@pytest.mark.validation  # renders the module's two runs: 62 s to run them (baseline)
 def test_render_command(dam, tmp_path, capsys):
     """`taichi-sph render` writes the file it prints; a field the frames lack, or a folder
     without frames, is bad input: exit 2 and one line naming the argument."""
@@ -305,6 +316,7 @@ def test_render_command(dam, tmp_path, capsys):
     assert "no frames (particles.pvd) here" in capsys.readouterr().err
 
 
+@pytest.mark.validation  # a run and its animation: 11 s (baseline)
 def test_run_with_render(tmp_path):
     """`taichi-sph run CASE --render` renders the animation when the run ends: OUT/animation.mp4
     with one picture per frame."""

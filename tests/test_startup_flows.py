@@ -196,16 +196,19 @@ def test_series_formula_reproduces_the_centreline_history(kind):
 # --- Poiseuille ------------------------------------------------------------------------
 
 
+@pytest.mark.validation  # the start-up run it reads: 22-33 s (baseline)
 def test_poiseuille_centreline_history(poiseuille):
     err = centreline_errors(poiseuille, "poiseuille")
     assert np.max(np.abs(err)) < TOL, err
 
 
+@pytest.mark.validation  # the start-up run it reads: 22-33 s (baseline)
 @pytest.mark.parametrize("t_star", PROFILE_TIMES)
 def test_poiseuille_profile(poiseuille, t_star):
     assert profile_error(poiseuille, "poiseuille", t_star) < TOL
 
 
+@pytest.mark.validation  # the start-up run it reads: 22-33 s (baseline)
 def test_poiseuille_plates_carry_the_body_force(poiseuille):
     bottom, top = poiseuille["forces"]
     body = poiseuille["total_mass"] * poiseuille["gravity"]  # [N/m] along +x
@@ -215,6 +218,7 @@ def test_poiseuille_plates_carry_the_body_force(poiseuille):
         assert abs(f / (0.5 * body) - 1.0) < TOL
 
 
+@pytest.mark.validation  # the start-up run it reads: 22-33 s (baseline)
 def test_poiseuille_source_model_steady_profile(poiseuille_source_model):
     assert profile_error(poiseuille_source_model, "poiseuille", STEADY) < TOL
 
@@ -222,16 +226,19 @@ def test_poiseuille_source_model_steady_profile(poiseuille_source_model):
 # --- Couette ---------------------------------------------------------------------------
 
 
+@pytest.mark.validation  # the start-up run it reads: 22-33 s (baseline)
 def test_couette_centreline_history(couette):
     err = centreline_errors(couette, "couette")
     assert np.max(np.abs(err)) < TOL, err
 
 
+@pytest.mark.validation  # the start-up run it reads: 22-33 s (baseline)
 @pytest.mark.parametrize("t_star", PROFILE_TIMES)
 def test_couette_profile(couette, t_star):
     assert profile_error(couette, "couette", t_star) < TOL
 
 
+@pytest.mark.validation  # the start-up run it reads: 22-33 s (baseline)
 def test_couette_plate_shear_force(couette):
     bottom, top = couette["forces"]
     exact = couette["mu"] * couette["scale"] / couette["gap"] * couette["length"]  # [N/m]
@@ -242,6 +249,7 @@ def test_couette_plate_shear_force(couette):
 # --- the validation report ----------------------------------------------------------------
 
 
+@pytest.mark.validation  # a run to t* = 0.2 and the fixture's run to t* = 1: 23 + 25 s (baseline)
 def test_validation_report_of_a_short_run(tmp_path, poiseuille, capsys):
     """compare_startup / ``python -m taichi_sph.validation`` on the shipped case run to t* = 0.2
     through the runner (frames every 0.05): the numbers of the fixture's run."""

@@ -50,6 +50,8 @@ import pytest
 from taichi_sph import Simulation
 from taichi_sph.walls import wall_laws as wl
 
+pytestmark = pytest.mark.validation  # five heat-transfer runs, 22-43 s each (baseline)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # --- 1: single elements ---------------------------------------------------------------

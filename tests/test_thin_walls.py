@@ -20,6 +20,8 @@ import pytest
 from conftest import TINY_CASE
 from taichi_sph import Simulation
 
+pytestmark = pytest.mark.validation  # thin-wall runs and builds, 23-41 s each (baseline)
+
 WALL_X = 0.2  # [m]
 
 

@@ -56,6 +56,8 @@ from taichi_sph import Simulation, validation
 from taichi_sph.runner import run_case
 from taichi_sph.walls import wall_laws as wl
 
+pytestmark = pytest.mark.validation  # 3 s of the turbulent channel: 59 s (baseline)
+
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "cases" / "turbulent_channel_2d.toml"
 START_SPEED = 0.435  # m/s: the settled bulk mean (measured), a uniform plug

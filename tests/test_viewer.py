@@ -239,6 +239,7 @@ def test_2d_window_under_xvfb(monkeypatch, sim2d, xvfb, tmp_path):
     assert on_map[:band].any()  # the colour bar
 
 
+@pytest.mark.validation  # the 3D build and a viewer run: 10 + 3 s (baseline)
 def test_3d_projection_in_ti_gui(monkeypatch, sim3d, tmp_path):
     monkeypatch.delenv("DISPLAY", raising=False)
     shot = tmp_path / "proj.png"
@@ -268,6 +269,7 @@ def _check_ggui_image(shot, what: str) -> None:
 GGUI_SKIP = "GGUI unavailable here ({}); install a Vulkan driver, e.g. mesa-vulkan-drivers (lavapipe)"
 
 
+@pytest.mark.validation  # the 3D build and a viewer run: 10 + 3 s (baseline)
 def test_3d_ggui_off_screen(monkeypatch, sim3d, tmp_path):
     monkeypatch.delenv("DISPLAY", raising=False)
     shot = tmp_path / "ggui.png"
@@ -330,6 +332,7 @@ def box_case_3d() -> dict:
     return raw
 
 
+@pytest.mark.validation  # a 3D build and viewer run in a subprocess: 18 s (baseline)
 def test_3d_ggui_window_under_xvfb(xvfb, tmp_path):
     shot = tmp_path / "ggui_window.png"
     out, _ = _run_script(tmp_path, {"DISPLAY": xvfb}, forced=False, window=True, shot=str(shot), renderer="ggui")

@@ -15,6 +15,8 @@ import pytest
 
 from taichi_sph import Simulation
 
+pytestmark = pytest.mark.validation  # shear-wave decay runs, 15-17 s each (baseline)
+
 L, S0, MU, RHO, U, T_END = 0.2, 0.005, 1.0, 1000.0, 0.05, 0.2  # m, m, Pa s, kg/m3, m/s, s
 
 

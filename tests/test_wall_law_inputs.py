@@ -116,6 +116,7 @@ def _rows(path):
     return rows[0], rows[1:]
 
 
+@pytest.mark.validation  # reads the thermal run: 25 s (baseline)
 def test_walls_csv_carries_heat_shear_and_friction_velocity(thermal_run):
     out, sim = thermal_run
     header, rows = _rows(out / "walls.csv")
@@ -131,6 +132,7 @@ def test_walls_csv_carries_heat_shear_and_friction_velocity(thermal_run):
     assert shear["shear"] >= 1000.0 * shear["u_tau"] ** 2 * 0.99
 
 
+@pytest.mark.validation  # reads the thermal run: 25 s (baseline)
 def test_frames_carry_temperature_and_y_plus(thermal_run):
     import pyvista as pv
 
@@ -148,6 +150,7 @@ def test_frames_carry_temperature_and_y_plus(thermal_run):
     assert np.all(y[np.isfinite(y)] > 0)
 
 
+@pytest.mark.validation  # reads the thermal run: 25 s (baseline)
 def test_temperature_probe(thermal_run):
     out, sim = thermal_run
     header, rows = _rows(out / "probes.csv")
@@ -158,6 +161,7 @@ def test_temperature_probe(thermal_run):
     assert sim.probe_values()["T_low"] == pytest.approx(float(rows[-1][col]), rel=1e-5)
 
 
+@pytest.mark.validation  # a thermal build: 10.5 s (baseline)
 def test_block_temperatures_and_runtime_wall_temperature():
     raw = thermal_case()
     raw["fluid_blocks"] = [{"min": [0.0, 0.0], "max": [0.1, 0.1], "temperature": 280.0},

@@ -183,6 +183,7 @@ def _segment_kind(mesh):
     return kinds, np.linalg.norm(b - a, axis=1)
 
 
+@pytest.mark.validation  # reads the 2D run: 22 s (baseline)
 def test_2d_a_load_file_per_frame_and_pvd(run2d):
     out = run2d["out"]
     assert run2d["summary"]["stopped"] == "end_time" and run2d["summary"]["frames"] == 3
@@ -198,6 +199,7 @@ def test_2d_a_load_file_per_frame_and_pvd(run2d):
     assert not list((out / "walls").glob("*.tmp"))
 
 
+@pytest.mark.validation  # reads the 2D run: 22 s (baseline)
 def test_2d_load_files_hold_the_outline_segments(run2d):
     for f in _frames(run2d["out"], "tank"):
         mesh = pv.read(f)
@@ -213,6 +215,7 @@ def test_2d_load_files_hold_the_outline_segments(run2d):
         assert not mesh.cell_data["force"][:, 2].any() and not mesh.cell_data["shear"][:, 2].any()
 
 
+@pytest.mark.validation  # reads the 2D run: 22 s (baseline)
 def test_2d_face_forces_add_up_to_the_wall_force_of_each_frame(run2d):
     """Frame k's face forces sum to walls.csv's force at the frame's time (both are written from
     the same state), and for the last frame to sim.wall_forces() directly.
@@ -236,6 +239,7 @@ def test_2d_face_forces_add_up_to_the_wall_force_of_each_frame(run2d):
     assert last.cell_data["contacts"].sum() == run2d["contacts"]["tank"] > 0
 
 
+@pytest.mark.validation  # reads the 2D run: 22 s (baseline)
 def test_2d_floor_pressure(run2d):
     """Pressure >= 0 everywhere (the spring never pulls), > 0 on the floor under the column at the
     last frame, and pressure * length = the normal push of the face's force.
@@ -258,6 +262,7 @@ def test_2d_floor_pressure(run2d):
     assert np.abs(mesh.cell_data["shear"]).max() < 1e-3 * p.max()
 
 
+@pytest.mark.validation  # reads the 2D run: 22 s (baseline)
 def test_2d_maps_are_face_loads_of_the_contacts(run2d):
     """wall_load_maps() = face_loads of the snapshot contacts on the outline (the map is built
     from the contacts the solver applied, nothing else)."""
@@ -273,6 +278,7 @@ def test_2d_maps_are_face_loads_of_the_contacts(run2d):
     assert np.all(np.min(np.abs(point), axis=1) < 1e-6)
 
 
+@pytest.mark.validation  # reads the 2D run: 22 s (baseline)
 def test_2d_walls_csv_has_torque_columns(run2d):
     head, rows = _csv(run2d["out"] / "walls.csv")
     assert head[:7] == ["time", "tank.fx", "tank.fy", "tank.tx", "tank.ty", "tank.tz", "tank.contacts"]
@@ -285,6 +291,7 @@ def test_2d_walls_csv_has_torque_columns(run2d):
     np.testing.assert_allclose(last[tz], run2d["torques"]["tank"][2], rtol=1e-7)
 
 
+@pytest.mark.validation  # reads the 2D run: 22 s (baseline)
 def test_2d_torque_is_r_cross_f_of_the_contacts(run2d):
     """The torque about the origin (a static wall's reference point) is exactly sum r x F over
     the contacts the solver applied, r the contact point x_i - d n: compared with the snapshot
@@ -337,6 +344,7 @@ def _areas(mesh):
     return tri, 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
 
 
+@pytest.mark.validation  # reads the 3D run: 28 s (baseline)
 def test_3d_load_files_are_triangle_surfaces(run3d):
     out = run3d["out"]
     assert run3d["summary"]["stopped"] == "end_time" and run3d["summary"]["particles"] == 313
@@ -359,6 +367,7 @@ def test_3d_load_files_are_triangle_surfaces(run3d):
         (f"walls/{w}_{k:06d}.vtp", str(p)) for k in range(3) for p, w in enumerate(("tank", "ball"))]
 
 
+@pytest.mark.validation  # reads the 3D run: 28 s (baseline)
 @pytest.mark.parametrize("wall", ["tank", "ball"])
 def test_3d_face_forces_add_up_to_the_wall_force(run3d, wall):
     """Last frame: sum of face forces = sim.wall_forces() (rel 1e-4; measured tank 5e-8, ball 1.8e-7).
@@ -370,6 +379,7 @@ def test_3d_face_forces_add_up_to_the_wall_force(run3d, wall):
     assert mesh.cell_data["contacts"].sum() == run3d["contacts"][wall] > 0
 
 
+@pytest.mark.validation  # reads the 3D run: 28 s (baseline)
 def test_3d_floor_pressure_carries_the_vertical_force(run3d):
     """sum over the floor's faces of pressure * area = -F_z of the tank.
 
@@ -392,6 +402,7 @@ def test_3d_floor_pressure_carries_the_vertical_force(run3d):
     assert 0.5 * weight < lifted < 2.5 * weight
 
 
+@pytest.mark.validation  # reads the 3D run: 28 s (baseline)
 def test_3d_torque_is_r_cross_f_of_the_contacts(run3d):
     """Per wall, sim.wall_torques() (about the origin) = sum (x_i - d n) x F over the contacts
     (rel 1e-4 of |T|; measured tank 1.9e-7, ball 3.5e-7)."""
@@ -407,6 +418,7 @@ def test_3d_torque_is_r_cross_f_of_the_contacts(run3d):
     assert not run3d["warnings"]
 
 
+@pytest.mark.validation  # reads the 3D run: 28 s (baseline)
 def test_3d_ball_contacts_are_on_the_sphere(run3d):
     wall, point, normal, _ = run3d["snapshot"]
     sel = wall == 1
@@ -418,6 +430,7 @@ def test_3d_ball_contacts_are_on_the_sphere(run3d):
 
 
 # --- the loads of a damped wall ------------------------------------------------------------------------
+@pytest.mark.validation  # reads the 2D run: 22 s (baseline)
 def test_2d_damped_wall_maps_add_up_to_the_wall_force(run2d):
     sim = run2d["sim"]  # the run's results were captured by the fixture; this test steps on
     sim.set("walls.tank.damping_factor", 0.5)
