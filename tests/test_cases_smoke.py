@@ -1,0 +1,70 @@
+"""Smoke tier: every shipped case (cases/*.toml) builds as shipped and runs a few steps.
+
+Per case, after STEPS steps on the CPU: the simulated time is the sum of the steps taken
+(each > 0 and finite), no element was lost and the count is the one the case seeds (pinned
+in ELEMENTS, most of them the counts its comments give), positions, velocities and
+densities are finite, positions inside the domain, densities within DENSITY_TOL of the
+case's fluid density (the hydrostatic columns start compressed by rho g H / c^2, about
+0.2-0.9 %), and temperatures finite when the thermal model is on.
+
+Building (compiling the kernels, voxelising mesh walls) is most of the cost; the steps are
+few.  A new case file without an entry in ELEMENTS fails until its count is added.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taichi_sph import Simulation
+
+pytestmark = pytest.mark.smoke
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = sorted((ROOT / "cases").glob("*.toml"))
+STEPS = 3
+DENSITY_TOL = 0.02  # relative to fluid.density (measured worst: 0.9 %, hydrostatic_tank_2d)
+
+ELEMENTS = {  # elements each shipped case seeds (measured; the counts its comments give)
+    "couette_2d": 200,  # 20 across the gap x 10 along the periodic x
+    "dam_break_2d": 5000,  # 50 x 100
+    "dam_break_3d": 32000,  # 20 x 40 x 40
+    "funnel_3d": 1728,  # 12^3
+    "heated_channel_2d": 100,  # 10 across x 10 along x
+    "heated_plate_2d": 200,  # 20 across the gap x 10 along x
+    "hydrostatic_tank_2d": 2500,  # 50 x 50
+    "poiseuille_2d": 200,  # 20 across the gap x 10 along x
+    "rotating_paddle_2d": 4880,  # 100 x 50 minus the paddle
+    "sloshing_2d": 3000,  # 100 x 30
+    "turbulent_channel_2d": 100,  # 10 across x 10 along x
+}
+
+
+def test_every_case_is_covered():
+    assert len(CASES) >= 11
+    assert sorted(ELEMENTS) == sorted(p.stem for p in CASES)
+
+
+@pytest.mark.parametrize("path", CASES, ids=[p.stem for p in CASES])
+def test_case_runs_a_few_steps(path):
+    sim = Simulation.from_file(path, arch="cpu")
+    cfg = sim.config
+    n0 = sim.n_particles
+    assert n0 == sim.n_initial == ELEMENTS.get(path.stem), (path.stem, n0)
+    assert sim.time == 0.0
+
+    dts = [sim.step() for _ in range(STEPS)]
+
+    assert all(np.isfinite(dt) and dt > 0.0 for dt in dts), dts
+    assert sim.steps == STEPS
+    assert sim.time == pytest.approx(sum(dts), rel=1e-12)
+    assert sim.n_particles == n0 and sim.n_lost == 0
+    x, v, rho = sim.positions(), sim.velocities(), sim.densities()
+    assert x.shape == (n0, sim.dim) and v.shape == (n0, sim.dim) and rho.shape == (n0,)
+    assert np.all(np.isfinite(x)) and np.all(np.isfinite(v))
+    assert np.all((x >= np.asarray(cfg.domain.min)) & (x <= np.asarray(cfg.domain.max)))
+    assert not np.any(np.isnan(rho))
+    dev = np.abs(rho / cfg.fluid.density - 1.0)
+    assert dev.max() < DENSITY_TOL, (path.stem, float(dev.max()))
+    if sim.thermal:
+        assert np.all(np.isfinite(sim.temperatures()))
