@@ -1,9 +1,14 @@
-"""The tiny 2D case of the output and CLI tests (builds and runs in a few seconds on the CPU)
-and the test tiers."""
+"""The tiny 2D case of the output and CLI tests (builds and runs in a few seconds on the CPU),
+the test tiers, and the simulations that tests of several modules share."""
+
+import copy
+from pathlib import Path
 
 import pytest
 
 from taichi_sph.config import to_toml
+
+ROOT = Path(__file__).resolve().parents[1]
 
 TINY_CASE = {
     "case": {"name": "tiny", "dimension": 2, "end_time": 0.02, "output_interval": 0.01,
@@ -50,3 +55,44 @@ def pytest_collection_modifyitems(config, items):
         elif len(tiers) > 1:
             raise pytest.UsageError(f"{item.nodeid}: expected exactly one tier marker, got {', '.join(tiers)}")
 
+
+# --- simulations shared between test modules ---------------------------------------------
+PADDLE_2D = ROOT / "cases" / "rotating_paddle_2d.toml"
+
+
+def paddle_2d(omega: float = 2.0):
+    """cases/rotating_paddle_2d.toml coarsened to s0 = 0.02 m, turning at `omega` [rad/s]
+    (the shipped +2 by default)."""
+    from taichi_sph import Simulation
+
+    return Simulation.from_file(PADDLE_2D, overrides=["method.element_size=0.02",
+                                                      f"walls.paddle.motion.angular_velocity={omega}"], arch="cpu")
+
+
+def tiny_2d():
+    """TINY_CASE as it is."""
+    from taichi_sph import Simulation
+
+    return Simulation.from_dict(copy.deepcopy(TINY_CASE), arch="cpu")
+
+
+@pytest.fixture(scope="session")
+def shared_simulation():
+    """get(key, build) -> {"sim", "x0"}: one build of a simulation for the tests of several
+    modules (compiling one costs ~5-20 s).  The stored one is handed out while it has not been
+    stepped and Taichi was not re-initialised since it was built (test_backend, test_kernels
+    and the f64 tests re-initialise it); otherwise build() makes a new one, which is stored.
+    "x0": its positions at t = 0, kept for the tests that only look at the seeding."""
+    from taichi_sph import backend
+
+    store = {}
+
+    def get(key, build):
+        entry = store.get(key)
+        if entry is None or entry["generation"] != backend.generation() or entry["sim"].steps != 0:
+            sim = build()
+            entry = {"sim": sim, "generation": backend.generation(), "x0": sim.positions().copy()}
+            store[key] = entry
+        return entry
+
+    return get

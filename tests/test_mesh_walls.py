@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from conftest import paddle_2d
 from taichi_sph import Simulation
 
 pytestmark = pytest.mark.validation  # mesh-wall simulations, 23-100 s each (baseline, loaded 2 cores)
@@ -120,10 +121,11 @@ def test_fill_inside_a_container_mesh(tmp_path):
     assert sure_in <= len(x) <= maybe, (sure_in, len(x), maybe)
 
 
-def test_2d_section_of_the_paddle_mesh_is_kept_clear():
-    sim = Simulation.from_file(ROOT / "cases/rotating_paddle_2d.toml", overrides=["method.element_size=0.02"],
-                               arch="cpu")
-    x = sim.positions() - np.array([0.5, 0.25])
+def test_2d_section_of_the_paddle_mesh_is_kept_clear(shared_simulation):
+    # the seeding of the build test_moving_walls' torque run (omega = +2, the shipped one) steps
+    paddle = shared_simulation("paddle_2d_coarse", paddle_2d)
+    sim = paddle["sim"]
+    x = paddle["x0"] - np.array([0.5, 0.25])
     half_span, half_width = 0.15, 0.015
     q = np.abs(x) - np.array([half_span, half_width])  # signed distance to the blade (a box)
     d = np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(np.max(q, axis=1), 0.0)

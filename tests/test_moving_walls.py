@@ -14,20 +14,18 @@
 """
 
 import copy
-from pathlib import Path
 
 import numpy as np
 import pytest
 import taichi as ti
 
-from conftest import TINY_CASE
+from conftest import TINY_CASE, paddle_2d
 from taichi_sph import Simulation, backend
 from taichi_sph.walls.field import WallSet
 from taichi_sph.walls.geometry import Box
 from taichi_sph.walls.motion import Motion
 from taichi_sph.walls.sdf import voxelise
 
-ROOT = Path(__file__).resolve().parents[1]
 V = 0.01
 
 
@@ -118,12 +116,12 @@ def test_element_resting_on_a_rising_plate_is_carried():
 
 
 @pytest.fixture(scope="module")
-def paddle_torques():
+def paddle_torques(shared_simulation):
     out = {}
     for omega in (2.0, -2.0):
-        sim = Simulation.from_file(ROOT / "cases/rotating_paddle_2d.toml",
-                                   overrides=["method.element_size=0.02",
-                                              f"walls.paddle.motion.angular_velocity={omega}"], arch="cpu")
+        # +2 (the shipped speed): the build test_mesh_walls checks the seeding of, unstepped
+        sim = shared_simulation("paddle_2d_coarse", paddle_2d)["sim"] if omega == 2.0 else paddle_2d(omega)
+        assert sim.time == 0.0
         tz = []
         while sim.time < 0.7:
             sim.step()

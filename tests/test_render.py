@@ -19,7 +19,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from conftest import CASE_3D, TINY_CASE
+from conftest import CASE_3D, TINY_CASE, tiny_2d
 
 from taichi_sph import render
 from taichi_sph.render import RenderError, RenderWarning, colour_range, picture, render_run
@@ -330,12 +330,10 @@ def test_run_with_render(tmp_path):
     assert iio.imread(out / "animation.mp4", plugin="FFMPEG", index=None).shape[0] == frames == 3
 
 
-def test_show_is_a_picture_of_the_live_state():
+def test_show_is_a_picture_of_the_live_state(shared_simulation):
     """Simulation.show(): the current state as an (H, W, 3) uint8 picture, not blank, the
     walls at their pose; a field the simulation lacks is a ValueError."""
-    from taichi_sph import Simulation
-
-    sim = Simulation.from_dict(copy.deepcopy(TINY_CASE), arch="cpu")
+    sim = shared_simulation("tiny_2d", tiny_2d)["sim"]  # TINY_CASE, unstepped; test_viewer steps it later
     img = sim.show(size=(320, 240))
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8
     assert _not_background(img) > 0.03 and _chromatic(_scene_part(img)).mean() > 0.005

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import CASE_3D, TINY_CASE
+from conftest import CASE_3D, TINY_CASE, tiny_2d
 from taichi_sph import viewer
 from taichi_sph.viewer import (NO_DISPLAY, ColourRange, ViewerState, ViewerUnavailable, available_fields,
                                check_display, colormap, handle_key, next_field, normalise, run_viewer, to_hex,
@@ -29,10 +29,9 @@ BACKGROUND_RGB = np.array([(viewer.BACKGROUND >> s) & 0xFF for s in (16, 8, 0)])
 
 
 @pytest.fixture(scope="module")
-def sim2d():
-    from taichi_sph import Simulation
-
-    return Simulation.from_dict(TINY_CASE, arch="cpu")
+def sim2d(shared_simulation):
+    """TINY_CASE, unstepped: the build test_render's show() test draws, when it ran first."""
+    return shared_simulation("tiny_2d", tiny_2d)["sim"]
 
 
 @pytest.fixture(scope="module")
