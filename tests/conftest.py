@@ -1,6 +1,14 @@
-"""The tiny 2D case of the output and CLI tests: builds and runs in a few seconds on the CPU."""
+"""The tiny 2D case of the output and CLI tests (builds and runs in a few seconds on the CPU),
+the test tiers, and the simulations that tests of several modules share."""
+
+import copy
+from pathlib import Path
+
+import pytest
 
 from taichi_sph.config import to_toml
+
+ROOT = Path(__file__).resolve().parents[1]
 
 TINY_CASE = {
     "case": {"name": "tiny", "dimension": 2, "end_time": 0.02, "output_interval": 0.01,
@@ -30,3 +38,63 @@ def write_case(path, raw) -> str:
     """Write a raw case dict as TOML; return the path as a string."""
     path.write_text(to_toml(raw))
     return str(path)
+
+
+# --- test tiers (markers registered in pyproject.toml) -----------------------------------
+TIERS = ("unit", "smoke", "validation")
+
+
+@pytest.hookimpl(tryfirst=True)  # before `-m` deselects, so that `-m unit` sees the marks
+def pytest_collection_modifyitems(config, items):
+    """Every test has exactly one tier: `smoke` and `validation` are marked where they are
+    written, everything else is `unit`."""
+    for item in items:
+        tiers = [t for t in TIERS if item.get_closest_marker(t) is not None]
+        if not tiers:
+            item.add_marker(pytest.mark.unit)
+        elif len(tiers) > 1:
+            raise pytest.UsageError(f"{item.nodeid}: expected exactly one tier marker, got {', '.join(tiers)}")
+
+
+# --- simulations shared between test modules ---------------------------------------------
+PADDLE_2D = ROOT / "cases" / "rotating_paddle_2d.toml"
+
+
+def paddle_2d(omega: float = 2.0):
+    """cases/rotating_paddle_2d.toml coarsened to s0 = 0.02 m, turning at `omega` [rad/s]
+    (the shipped +2 by default)."""
+    from taichi_sph import Simulation
+
+    return Simulation.from_file(PADDLE_2D, overrides=["method.element_size=0.02",
+                                                      f"walls.paddle.motion.angular_velocity={omega}"], arch="cpu")
+
+
+def tiny_2d():
+    """TINY_CASE as it is."""
+    from taichi_sph import Simulation
+
+    return Simulation.from_dict(copy.deepcopy(TINY_CASE), arch="cpu")
+
+
+@pytest.fixture(scope="session")
+def shared_simulation():
+    """get(key, build) -> {"sim", "x0"}: one build of a simulation for the tests of several
+    modules (compiling one costs ~5-20 s), handed out at t = 0: a stepped one is reset (its
+    parameters must be the case's: tests that call set() on it put them back).  A new one is
+    built when Taichi was re-initialised since (test_backend, test_kernels and the f64 tests
+    do).  "x0": its positions at t = 0, for the tests that only look at the seeding."""
+    from taichi_sph import backend
+
+    store = {}
+
+    def get(key, build):
+        entry = store.get(key)
+        if entry is None or entry["generation"] != backend.generation():
+            sim = build()
+            entry = {"sim": sim, "generation": backend.generation(), "x0": sim.positions().copy()}
+            store[key] = entry
+        elif entry["sim"].steps != 0:
+            entry["sim"].reset()
+        return entry
+
+    return get

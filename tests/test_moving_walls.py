@@ -14,20 +14,18 @@
 """
 
 import copy
-from pathlib import Path
 
 import numpy as np
 import pytest
 import taichi as ti
 
-from conftest import TINY_CASE
+from conftest import TINY_CASE, paddle_2d
 from taichi_sph import Simulation, backend
 from taichi_sph.walls.field import WallSet
 from taichi_sph.walls.geometry import Box
 from taichi_sph.walls.motion import Motion
 from taichi_sph.walls.sdf import voxelise
 
-ROOT = Path(__file__).resolve().parents[1]
 V = 0.01
 
 
@@ -103,6 +101,7 @@ def _plate_case():
     return raw
 
 
+@pytest.mark.validation  # 41 s (baseline)
 def test_element_resting_on_a_rising_plate_is_carried():
     sim = Simulation.from_dict(_plate_case(), arch="cpu")
     assert sim.n_particles == 1
@@ -117,12 +116,12 @@ def test_element_resting_on_a_rising_plate_is_carried():
 
 
 @pytest.fixture(scope="module")
-def paddle_torques():
+def paddle_torques(shared_simulation):
     out = {}
     for omega in (2.0, -2.0):
-        sim = Simulation.from_file(ROOT / "cases/rotating_paddle_2d.toml",
-                                   overrides=["method.element_size=0.02",
-                                              f"walls.paddle.motion.angular_velocity={omega}"], arch="cpu")
+        # +2 (the shipped speed): the build test_mesh_walls checks the seeding of, unstepped
+        sim = shared_simulation("paddle_2d_coarse", paddle_2d)["sim"] if omega == 2.0 else paddle_2d(omega)
+        assert sim.time == 0.0
         tz = []
         while sim.time < 0.7:
             sim.step()
@@ -132,7 +131,7 @@ def paddle_torques():
     return out
 
 
-@pytest.mark.slow
+@pytest.mark.validation  # 98 s (baseline, the fixture)
 @pytest.mark.parametrize("omega", [2.0, -2.0])
 def test_rotating_paddle_torque_opposes_rotation(paddle_torques, omega):
     tz = paddle_torques[omega]
@@ -141,6 +140,7 @@ def test_rotating_paddle_torque_opposes_rotation(paddle_torques, omega):
     assert abs(mean) > 5 * se, (mean, se)
 
 
+@pytest.mark.validation  # 12.5 s (baseline: a build)
 def test_seeding_uses_the_pose_at_t0():
     """An oscillation with phase 90 deg starts displaced by its amplitude: the fluid is seeded
     around the wall where it is at t = 0, not where the geometry is written."""

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import CASE_3D, TINY_CASE
+from conftest import CASE_3D, TINY_CASE, tiny_2d
 from taichi_sph import viewer
 from taichi_sph.viewer import (NO_DISPLAY, ColourRange, ViewerState, ViewerUnavailable, available_fields,
                                check_display, colormap, handle_key, next_field, normalise, run_viewer, to_hex,
@@ -29,10 +29,9 @@ BACKGROUND_RGB = np.array([(viewer.BACKGROUND >> s) & 0xFF for s in (16, 8, 0)])
 
 
 @pytest.fixture(scope="module")
-def sim2d():
-    from taichi_sph import Simulation
-
-    return Simulation.from_dict(TINY_CASE, arch="cpu")
+def sim2d(shared_simulation):
+    """TINY_CASE at t = 0: the build test_render's picture_of() test draws, when it ran first."""
+    return shared_simulation("tiny_2d", tiny_2d)["sim"]
 
 
 @pytest.fixture(scope="module")
@@ -250,6 +249,7 @@ def test_2d_window_under_xvfb(monkeypatch, sim2d, xvfb, tmp_path):
     assert on_map[:band].any()  # the colour bar
 
 
+@pytest.mark.validation  # the 3D build and a viewer run: 10 + 3 s (baseline)
 def test_3d_projection_in_ti_gui(monkeypatch, sim3d, tmp_path):
     monkeypatch.delenv("DISPLAY", raising=False)
     shot = tmp_path / "proj.png"
@@ -279,6 +279,7 @@ def _check_ggui_image(shot, what: str) -> None:
 GGUI_SKIP = "GGUI unavailable here ({}); install a Vulkan driver, e.g. mesa-vulkan-drivers (lavapipe)"
 
 
+@pytest.mark.validation  # the 3D build and a viewer run: 10 + 3 s (baseline)
 def test_3d_ggui_off_screen(monkeypatch, sim3d, tmp_path):
     monkeypatch.delenv("DISPLAY", raising=False)
     shot = tmp_path / "ggui.png"
@@ -341,6 +342,7 @@ def box_case_3d() -> dict:
     return raw
 
 
+@pytest.mark.validation  # a 3D build and viewer run in a subprocess: 18 s (baseline)
 def test_3d_ggui_window_under_xvfb(xvfb, tmp_path):
     shot = tmp_path / "ggui_window.png"
     out, _ = _run_script(tmp_path, {"DISPLAY": xvfb}, forced=False, window=True, shot=str(shot), renderer="ggui")
