@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from .walls.law_registry import LAW_CODES, THERMAL_WALLS
+from .walls.law_registry import LAW_CODES, THERMAL_WALLS, WALL_LAWS
 from .walls.wall_laws import thermal_sublayer_y_plus
 
 ETA2_FACTOR = 0.01  # eta^2 = 0.01 h^2 keeps the 1/r^2 terms finite, Monaghan (1992) / Morris et al. (1997)
@@ -84,6 +84,8 @@ class Parameters:
             "E": real,  # log-law constant [-]
             "ypv": real,  # y+_v [-]
             "ks": real,  # sand-grain roughness k_s [m]
+            "viscous_mirror": ti.i32,  # 1: the diffusion correction adds the cut-off viscous force
+            "conduction_mirror": ti.i32,  # 1: ... and the cut-off conduction (law_registry traits)
             "thermal": ti.i32,  # thermal wall code (law_registry)
             "T": real,  # T_w - T_ref [K]
             "prw": real,  # wall Prandtl number Pr_w [-]
@@ -113,7 +115,9 @@ class Parameters:
         if heated and wc.boundary_type == "no_slip_turbulent":
             pr = fluid.viscosity * fluid.specific_heat / fluid.thermal_conductivity
             ypt = thermal_sublayer_y_plus(pr, wc.wall_prandtl_number, wc.kappa, wc.log_law_e)
+        law = WALL_LAWS[wc.boundary_type]
         return {
+            "viscous_mirror": int(law.viscous_mirror), "conduction_mirror": int(law.conduction_mirror),
             "fk": wc.stiffness_factor, "fd": wc.damping_factor, "hn": wc.normal_distance_factor * s0,
             "law": LAW_CODES[wc.boundary_type], "ht": wc.tangential_distance_factor * s0,
             "dmin": wc.distance_floor_factor * s0, "kappa": wc.kappa, "E": wc.log_law_e,

@@ -109,7 +109,9 @@ class Simulation:
 
     def evaluate(self) -> float:
         """Rates, pressures and wall loads at the current state (the step's kernel with
-        dt = 0: nothing moves); return the next step [s]."""
+        dt = 0: nothing moves, but the elements are re-sorted into cell order and the next
+        step starts from these rates, e.g. after the velocities were set by hand); return the
+        next step [s]."""
         self._check_alive()
         self._dt = self._accept_dt(self._kernel_step(0.0))
         return self._dt

@@ -17,7 +17,7 @@ import taichi as ti
 
 from .contact import normal_force, stiffness_func, tangential_force
 from .corrections import NearWallCorrections
-from .law_registry import FIXED_TEMPERATURE, FREE_SLIP, NO_SLIP_LAMINAR, NO_SLIP_TURBULENT, THERMAL_WALLS, WALL_LAWS
+from .law_registry import FIXED_TEMPERATURE, FREE_SLIP, THERMAL_WALLS, WALL_LAWS
 from .wall_laws import wall_heat_flux_func
 
 MASK_BITS = 31  # wall surfaces a cell mask can tell apart (int32 bits); more: every surface is sampled
@@ -151,7 +151,7 @@ class WallInteraction:
                     c.y_plus = st.rho[i] * u_tau * d_eff / mu
                     c.sheared = 1
             if ti.static(self.corrections.diffusion):
-                if prm.law == NO_SLIP_LAMINAR and d >= prm.ht:
+                if prm.viscous_mirror == 1 and d >= prm.ht:
                     c.force += self.corrections.viscous_mirror(i, d, n, v_rel)
         if ti.static(self.corrections.pressure):
             # beyond the spring's reach push as the cut-off neighbours would; inside it the
@@ -175,7 +175,7 @@ class WallInteraction:
                 prm.T - st.T[i], d_eff, st.rho[i], fl.cp, fl.k_heat, fl.mu, c.u_tau,
                 prm.law, prm.prw, prm.kappa, prm.E, prm.ypt)
         if ti.static(self.corrections.diffusion):
-            if c.hit and prm.thermal == FIXED_TEMPERATURE and prm.law != NO_SLIP_TURBULENT \
+            if c.hit and prm.thermal == FIXED_TEMPERATURE and prm.conduction_mirror == 1 \
                     and c.d >= prm.ht and c.d < self.kernel.radius:
                 q = self.corrections.conduction_mirror(i, c.d, prm.T)
         return q

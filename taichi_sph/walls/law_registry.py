@@ -1,5 +1,6 @@
-"""The wall laws and thermal wall types by name: the one list the schema's choices, the
-kernels' compile-time branches, the time-step limits and the info text come from.
+"""The wall laws and thermal wall types by name, with their traits: the schema's choices,
+config's checks, the kernels' compile-time switches and per-wall flags (which corrections
+apply), the time-step limits and the output fields' availability come from here.
 
 No Taichi here (the schema imports it, and the CLI loads no Taichi before ``main``).  A new
 tangential law is one :class:`WallLaw` entry below plus its stress in
@@ -24,7 +25,6 @@ class WallLaw:
     - ``floor_shear_limit``: the time step is bounded by the laminar shear at d = d_min
       (``wall_shear`` limit, fixed during a run); laws whose stiffness depends on the flow
       are bounded each step by the largest dF_t/dU of the contacts instead
-    - ``summary``: one line for ``taichi-sph info`` and the schema
     """
 
     name: str
@@ -33,16 +33,15 @@ class WallLaw:
     viscous_mirror: bool
     conduction_mirror: bool
     floor_shear_limit: bool
-    summary: str
 
 
 WALL_LAWS = {law.name: law for law in (
     WallLaw("free_slip", 0, no_slip=False, viscous_mirror=False, conduction_mirror=True,
-            floor_shear_limit=False, summary="no tangential force"),
+            floor_shear_limit=False),  # no tangential force
     WallLaw("no_slip_laminar", 1, no_slip=True, viscous_mirror=True, conduction_mirror=True,
-            floor_shear_limit=True, summary="F_t = -mu A v_t / d_eff (2-51)"),
+            floor_shear_limit=True),  # F_t = -mu A v_t / d_eff (2-51)
     WallLaw("no_slip_turbulent", 2, no_slip=True, viscous_mirror=False, conduction_mirror=False,
-            floor_shear_limit=False, summary="F_t = -rho u_tau^2 A v_t/|v_t|, log law (2-52..2-54)"),
+            floor_shear_limit=False),  # F_t = -rho u_tau^2 A v_t/|v_t|, log law (2-52..2-54)
 )}
 
 FREE_SLIP = WALL_LAWS["free_slip"].code
@@ -58,12 +57,10 @@ class ThermalWall:
     name: str
     code: int
     heats: bool
-    summary: str
 
 
 THERMAL_WALLS = {t.name: t for t in (
-    ThermalWall("adiabatic", 0, heats=False, summary="no heat flux"),
-    ThermalWall("fixed_temperature", 1, heats=True, summary="wall at a fixed temperature"),
+    ThermalWall("adiabatic", 0, heats=False),  # no heat flux
+    ThermalWall("fixed_temperature", 1, heats=True),  # heat to the elements within h_t
 )}
-ADIABATIC = THERMAL_WALLS["adiabatic"].code
 FIXED_TEMPERATURE = THERMAL_WALLS["fixed_temperature"].code
