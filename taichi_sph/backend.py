@@ -128,6 +128,20 @@ def init(arch: str = "auto", precision: str = "f32", *, cpu_threads: int | None 
     return _current["resolved"]
 
 
+def resolve(arch: str = "auto") -> str:
+    """The backend :func:`init` would start (``"x64"``, ``"cuda"``, ...) without starting it;
+    BackendUnavailable for ``"gpu"`` without one."""
+    if arch not in ARCHES:
+        raise ValueError(f"arch must be one of {ARCHES}, got {arch!r}")
+    target = ti.cpu if arch == "cpu" else _resolve_gpu()
+    if target is None:
+        if arch == "gpu":
+            raise BackendUnavailable("--arch gpu: expected a working GPU backend (CUDA, Metal or Vulkan), "
+                                     "found none; use --arch cpu or auto")
+        target = ti.cpu
+    return str(target).split(".")[-1]
+
+
 def is_initialised() -> bool:
     return _current["arch"] is not None
 

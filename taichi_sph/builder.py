@@ -7,6 +7,7 @@ check everything before Taichi allocates anything).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from dataclasses import dataclass
@@ -17,9 +18,10 @@ from . import backend
 from .config import CaseError
 from .equations.scheme import WeaklyCompressibleScheme
 from .integrator import Midpoint, Stepper
-from .kernels import SmoothingKernel
 from .neighbors import CellGrid
-from .parameters import ETA2_FACTOR, Constants, Parameters
+from .kernels import SmoothingKernel
+from .parameters import Constants, Parameters
+from .plan import constants_of, contact_reach, kernel_of
 from .probes import ProbeSet
 from .seeding import block_box, lattice_counts, seed
 from .state import ParticleState
@@ -70,32 +72,21 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
           scheme_class=WeaklyCompressibleScheme) -> Parts:
     """All parts of a run of the validated case `cfg` (see Simulation for the arguments)."""
     dim = cfg.case.dimension
-    s0 = cfg.method.element_size
     warnings: list[str] = []
-    kernel = SmoothingKernel(cfg.method.kernel, dim, cfg.method.kernel_distance_factor * s0)
-    reach = max([kernel.radius] + [max(w.normal_distance_factor, w.tangential_distance_factor) * s0
-                                   for w in cfg.walls])
-    try:
+    kernel = kernel_of(cfg)
+    reach = contact_reach(cfg, kernel)
+    with wall_input_errors():
         geometry = prepare_walls(cfg, reach, warnings)
-    except WallInputError as exc:
-        raise CaseError(str(exc)) from None
-    _check_element_count(cfg, geometry)
-    _check_wall_memory(cfg, geometry)
+    check_element_count(cfg, geometry)
+    check_wall_memory(cfg, geometry)
 
     arch_name = backend.init(arch, precision)
     real = backend.real_dtype()
     voxelise_walls(geometry, reach, cache_dir=wall_cache)
     x0, v0, rho0, temp0 = seed(cfg, geometry, warnings)
     n = len(x0)
-    thermal = bool(cfg.thermal.enabled)
-    consts = Constants(dim=dim, element_size=s0, mass=cfg.fluid.density * s0 ** dim, rho0=cfg.fluid.density,
-                       h=kernel.h, radius=kernel.radius, eos=cfg.fluid.equation_of_state,
-                       tait_exponent=float(cfg.fluid.tait_exponent),
-                       lattice_moment=-kernel.lattice_second_moment(s0, ETA2_FACTOR * kernel.h ** 2),
-                       thermal=thermal,
-                       # temperatures relative to the fluid's initial temperature: the small
-                       # increments of slow heating would otherwise round away in f32
-                       t_ref=float(cfg.fluid.initial_temperature) if thermal else 0.0)
+    consts = constants_of(cfg, kernel)
+    thermal = consts.thermal
     state = ParticleState(dim, n, real, thermal=thermal)
     # on the CPU a stable (serial) binning pass costs ~2 % and makes runs repeatable
     grid = CellGrid(dim, cfg.domain.min, cfg.domain.max, kernel.radius, cfg.domain.periodic, n,
@@ -134,7 +125,16 @@ def _memory_bytes() -> int:
         return 8 << 30
 
 
-def _check_element_count(cfg, walls) -> None:
+@contextlib.contextmanager
+def wall_input_errors():
+    """Bad wall input (WallInputError) surfaces as the CaseError it is."""
+    try:
+        yield
+    except WallInputError as exc:
+        raise CaseError(str(exc)) from None
+
+
+def check_element_count(cfg, walls) -> None:
     """CaseError when the fluid blocks need more memory than the machine has."""
     s0 = cfg.method.element_size
     n = 0
@@ -148,7 +148,7 @@ def _check_element_count(cfg, walls) -> None:
                         f"got {cfg.method.element_size!r}")
 
 
-def _check_wall_memory(cfg, walls) -> None:
+def check_wall_memory(cfg, walls) -> None:
     """CaseError for a wall whose grid does not fit in memory while it is built."""
     for k, w in enumerate(walls):
         nodes = grid_nodes([w])

@@ -65,7 +65,8 @@ def _parser() -> argparse.ArgumentParser:
                           f"{', '.join(fields.FIELD_ORDER)} as the case has them (default speed); needs a display")
     run.set_defaults(func=_cmd_run)
 
-    info = sub.add_parser("info", help="print the derived numbers of a case without running it")
+    info = sub.add_parser("info", help="print the derived numbers of a case in about a second, without "
+                                       "compiling or voxelising anything")
     case_args(info)
     info.set_defaults(func=_cmd_info)
 
@@ -141,7 +142,9 @@ def format_info(info: dict, end_time: float) -> str:
     rows = [
         ("case", f"{d.pop('case')} ({d.pop('dimension')}D), backend {d.pop('backend')}, "
                  f"precision {d.pop('precision')}"),
-        ("particles", f"{d.pop('particles')}"),
+        ("particles", f"{d.pop('particles')}" + ("" if d.pop("particles_exact", True) else
+                                                  " (mesh walls from exact triangle distances: the run's "
+                                                  "voxelised field may keep a few more or fewer)")),
         ("element size", f"{d.pop('element_size_m'):.6g} m, mass {d.pop('element_mass_kg'):.6g} "
                          f"{'kg/m (per m depth)' if per_depth else 'kg'}"),
         ("kernel", f"{d.pop('kernel')}, h = {d.pop('smoothing_length_m'):.6g} m, "
@@ -157,9 +160,10 @@ def format_info(info: dict, end_time: float) -> str:
     stiffness, fields, laws = d.pop("wall_stiffness"), d.pop("wall_fields"), d.pop("wall_laws")
     for name, k in stiffness.items():
         f = fields[name]
+        about = "~" if f.get("estimated") else ""
         rows.append((f"wall {name}", f"K = {k:.6g} {'N/m per m depth' if per_depth else 'N/m'}, "
-                                     f"field {f['stored_nodes']} of {f['grid_nodes']} nodes stored "
-                                     f"({f['source']}, {f['seconds']:.2g} s)"))
+                                     f"field {about}{f['stored_nodes']} of {f['grid_nodes']} grid nodes in the "
+                                     f"stored band ({f['source']})"))
         rows.append(("", laws[name]))
     thermal = d.pop("thermal")
     if thermal is not None:
@@ -235,9 +239,13 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_info(args) -> int:
+    from .plan import case_info  # host only: no Taichi fields, no kernels, no voxelising
+
     config = load(args.case, args.set)
-    sim = _build(config, args)
-    print(format_info(sim.info(), config.case.end_time))
+    info, notes = case_info(config, arch=args.arch, precision=args.precision)
+    for text in notes:
+        print(f"{PROG}: warning: {text}", file=sys.stderr)
+    print(format_info(info, config.case.end_time))
     return 0
 
 

@@ -158,40 +158,48 @@ class Stepper:
             dt = ti.min(dt, other_limit)
         self.dt_out[None] = dt
 
-    def contact_omega(self, wall_configs) -> float:
-        """Largest wall-spring angular frequency sqrt(K/m) times (1 + f_d) [1/s]."""
-        cs = self.consts
-        c = self.params.value("c")
-        best = 0.0
-        for wc in wall_configs:
-            k = stiffness(wc.stiffness_factor, CONTACT_DENSITY_MARGIN * cs.rho0, c, cs.element_size, cs.dim)
-            best = max(best, math.sqrt(k / cs.mass) * (1.0 + wc.damping_factor))
-        return best
-
     def time_step_limits(self, time_step_factor, max_speed, max_accel, wall_configs) -> dict:
-        """The individual limits [s] (FLUID.md) for given max |v| [m/s] and max |a| [m/s^2]."""
-        cs = self.consts
-        c = self.params.value("c")
-        mu = self.params.value("mu")
-        lim = {"acoustic": time_step_factor * cs.h / (c + max_speed)}
-        if mu > 0:
-            lim["viscous"] = VISCOUS_STEP_FACTOR * cs.rho0 * cs.h ** 2 / mu
-        if max_accel > 0:
-            lim["body_force"] = FORCE_STEP_FACTOR * math.sqrt(cs.h / max_accel)
-        omega = self.contact_omega(wall_configs)
-        if omega > 0:
-            lim["wall_contact"] = CONTACT_STEP_FACTOR / omega
-        if cs.thermal:
-            lim["thermal"] = (THERMAL_STEP_FACTOR * cs.rho0 * self.params.value("cp") * cs.h ** 2
-                              / self.params.value("k_heat"))
-        floors = [wc.distance_floor_factor * cs.element_size for wc in wall_configs
-                  if WALL_LAWS[wc.boundary_type].floor_shear_limit]
-        if floors and mu > 0:
-            # the laminar wall shear at d = d_min: lambda = mu A / (d_min m) = nu / (d_min s0)
-            lim["wall_shear"] = WALL_SHEAR_STEP_FACTOR * min(floors) * cs.element_size * cs.rho0 / mu
-        return lim
+        """The individual limits [s] at the current parameters (:func:`time_step_limits`)."""
+        p = self.params
+        return time_step_limits(self.consts, p.value("c"), p.value("mu"),
+                                p.value("cp") if self.consts.thermal else 0.0,
+                                p.value("k_heat") if self.consts.thermal else 0.0,
+                                time_step_factor, max_speed, max_accel, wall_configs)
 
     def static_limit(self, time_step_factor, wall_configs) -> float:
         """The smallest of the limits that do not change during a run [s] (inf: none)."""
         lim = self.time_step_limits(time_step_factor, 0.0, 0.0, wall_configs)
         return min([v for k, v in lim.items() if k in STATIC_LIMITS], default=math.inf)
+
+
+def contact_omega(consts, c, wall_configs) -> float:
+    """Largest wall-spring angular frequency sqrt(K/m) times (1 + f_d) [1/s], K at
+    CONTACT_DENSITY_MARGIN rho0 and sound speed c [m/s]."""
+    best = 0.0
+    for wc in wall_configs:
+        k = stiffness(wc.stiffness_factor, CONTACT_DENSITY_MARGIN * consts.rho0, c, consts.element_size, consts.dim)
+        best = max(best, math.sqrt(k / consts.mass) * (1.0 + wc.damping_factor))
+    return best
+
+
+def time_step_limits(consts, c, mu, cp, k_heat, time_step_factor, max_speed, max_accel, wall_configs) -> dict:
+    """The individual limits [s] (docs/fluid.md) for sound speed c [m/s], viscosity mu [Pa s],
+    c_p [J/(kg K)] and k [W/(m K)] (read only with the thermal model), the given max |v|
+    [m/s] and max |a| [m/s^2].  Host only: ``taichi-sph info`` calls it before Taichi starts."""
+    cs = consts
+    lim = {"acoustic": time_step_factor * cs.h / (c + max_speed)}
+    if mu > 0:
+        lim["viscous"] = VISCOUS_STEP_FACTOR * cs.rho0 * cs.h ** 2 / mu
+    if max_accel > 0:
+        lim["body_force"] = FORCE_STEP_FACTOR * math.sqrt(cs.h / max_accel)
+    omega = contact_omega(cs, c, wall_configs)
+    if omega > 0:
+        lim["wall_contact"] = CONTACT_STEP_FACTOR / omega
+    if cs.thermal:
+        lim["thermal"] = THERMAL_STEP_FACTOR * cs.rho0 * cp * cs.h ** 2 / k_heat
+    floors = [wc.distance_floor_factor * cs.element_size for wc in wall_configs
+              if WALL_LAWS[wc.boundary_type].floor_shear_limit]
+    if floors and mu > 0:
+        # the laminar wall shear at d = d_min: lambda = mu A / (d_min m) = nu / (d_min s0)
+        lim["wall_shear"] = WALL_SHEAR_STEP_FACTOR * min(floors) * cs.element_size * cs.rho0 / mu
+    return lim

@@ -16,6 +16,18 @@ SCAN_BLOCK = 256  # cells scanned serially per thread in the parallel prefix sum
 CELLS_PER_RADIUS = 2  # cells of R/2: the (2k+1)^D block around a particle holds fewer
                       # non-neighbours than 3^D cells of R (measured: ~15 % faster in 2D)
 
+GRID_BYTES_PER_PARTICLE = 3 * 4  # cell, rank and destination (i32) per particle
+
+
+def cell_counts(lo, hi, radius: float) -> tuple:
+    """Cells per axis of the grid over [lo, hi] [m] for a kernel radius [m] (host only)."""
+    return tuple(max(1, int(math.floor((b - a) * CELLS_PER_RADIUS / radius))) for a, b in zip(lo, hi))
+
+
+def cell_grid_bytes(num_cells: int) -> int:
+    """Bytes of the per-cell arrays (count and start, i32)."""
+    return (2 * num_cells + 3) * 4
+
 
 @ti.data_oriented
 class CellGrid:
@@ -33,7 +45,7 @@ class CellGrid:
         self.radius2 = self.radius * self.radius
         k = CELLS_PER_RADIUS
         self.reach = k
-        self.n = tuple(max(1, int(math.floor(L * k / self.radius))) for L in self.length)
+        self.n = cell_counts(self.lo, self.hi, self.radius)
         for a in range(dim):
             if self.periodic[a] and self.n[a] < 2 * k + 1:
                 raise ValueError(f"periodic axis {a} needs at least {2 * k + 1} cells of R/{k}")
@@ -52,7 +64,7 @@ class CellGrid:
         self.n_kept = ti.field(ti.i32, ())
 
     def bytes_per_particle(self) -> int:
-        return 3 * 4
+        return GRID_BYTES_PER_PARTICLE
 
     # --- geometry -----------------------------------------------------------------
     @ti.func

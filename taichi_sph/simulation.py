@@ -8,7 +8,7 @@
     sim.reset()                    # back to t = 0 without recompiling
 
 Building is :mod:`taichi_sph.builder`'s job; the walls' poses and loads are
-:class:`taichi_sph.walls.host.WallHost`'s, the info text :mod:`taichi_sph.report`'s.
+:class:`taichi_sph.walls.host.WallHost`'s, the info numbers :mod:`taichi_sph.plan`'s.
 ``step()`` never prints; progress and files are the runner's business.
 """
 
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import backend, fields, report
+from . import backend, fields, plan, report
 from .builder import build
 from .config import apply_overrides, load, toml_value, validate
 from .errors import CaseError, SimulationError
@@ -60,7 +60,7 @@ class Simulation:
         self._reach = parts.reach
         self.warnings: list[str] = parts.warnings  # things the user should know; the CLI prints them
         self.reset()
-        self.warnings += report.case_warnings(self)
+        self.warnings += report.case_warnings(self.config, plan.rest_limits(self.config, self.consts))
 
     # --- construction -------------------------------------------------------------
     @classmethod
@@ -298,7 +298,7 @@ class Simulation:
 
     def wall_stiffness(self, name: str) -> float:
         """K of eq. (2-50) at the reference density [N/m (3D), N/m per m (2D)]."""
-        return report.wall_stiffness(self.config, name)
+        return plan.wall_stiffness(self.config, name)
 
     # --- summaries ------------------------------------------------------------------
     def max_mach(self) -> float:
@@ -310,5 +310,6 @@ class Simulation:
         return self.mass * self.n_particles
 
     def info(self) -> dict:
-        """Derived numbers of the case (what `taichi-sph info` prints), see :mod:`.report`."""
-        return report.info(self)
+        """Derived numbers of the case (what `taichi-sph info` prints), see :mod:`.plan`."""
+        return plan.info_numbers(self.config, self.backend, backend.precision(), self.n_initial, True,
+                                 self.wall_geometry, self._reach)

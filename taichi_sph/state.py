@@ -9,6 +9,13 @@ neighbour grid and dropped.
 import taichi as ti
 
 
+def particle_bytes(dim: int, thermal: bool, real_bytes: int) -> int:
+    """Bytes of the particle fields per particle (host only, for memory checks and info)."""
+    vec = 3 + 1  # x, v, a + scratch
+    scl = 5 + 1 + (2 if thermal else 0)  # rho, drho, p, p/rho^2, rho(n+1/2) + scratch (+ T, dT/dt)
+    return real_bytes * (vec * dim + scl)
+
+
 @ti.data_oriented
 class ParticleState:
     """Fields (index = particle, after each sort in cell order):
@@ -46,9 +53,7 @@ class ParticleState:
         self._scl_tmp = ti.field(real, capacity)
 
     def bytes_per_particle(self, real_bytes: int) -> int:
-        vec = 3 + 1  # x, v, a + scratch
-        scl = 5 + 1 + (2 if self.thermal else 0)  # rho, drho, p, p/rho^2, rho(n+1/2) + scratch (+ T, dT/dt)
-        return real_bytes * (vec * self.dim + scl)
+        return particle_bytes(self.dim, self.thermal, real_bytes)
 
     @ti.kernel
     def permute_by(self, dest: ti.template(), n_new: ti.template()):

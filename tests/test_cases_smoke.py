@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from taichi_sph import Simulation
+from taichi_sph.plan import case_info
 
 pytestmark = pytest.mark.smoke
 
@@ -25,6 +26,7 @@ CASES = sorted((ROOT / "cases").glob("*.toml"))
 STEPS = 3
 DENSITY_TOL = 0.02  # relative to fluid.density (measured worst: 0.9 %, hydrostatic_tank_2d)
 
+BAND_ESTIMATE_TOL = 1.25  # `taichi-sph info`'s band estimate / the voxelised band (tests/test_info.py)
 ELEMENTS = {  # elements each shipped case seeds (measured; the counts its comments give)
     "couette_2d": 200,  # 20 across the gap x 10 along the periodic x
     "dam_break_2d": 5000,  # 50 x 100
@@ -46,9 +48,10 @@ def test_every_case_is_covered():
 
 
 @pytest.mark.parametrize("path", CASES, ids=[p.stem for p in CASES])
-def test_case_runs_a_few_steps(path):
+def test_case_runs_a_few_steps(path, tmp_path):
     sim = Simulation.from_file(path, arch="cpu")
     cfg = sim.config
+    _info_agrees_with_the_build(sim, case_info(cfg, arch="cpu", wall_cache=tmp_path)[0])
     n0 = sim.n_particles
     assert n0 == sim.n_initial == ELEMENTS.get(path.stem), (path.stem, n0)
     assert sim.time == 0.0
@@ -68,3 +71,19 @@ def test_case_runs_a_few_steps(path):
     assert dev.max() < DENSITY_TOL, (path.stem, float(dev.max()))
     if sim.thermal:
         assert np.all(np.isfinite(sim.temperatures()))
+
+
+def _info_agrees_with_the_build(sim, planned):
+    """`taichi-sph info` (host only, fields estimated) against the built simulation's numbers."""
+    built = sim.info()
+    for key in ("particles", "cells", "wall_laws", "thermal"):
+        assert planned[key] == built[key], key
+    for key in ("time_step_s", "kernel_radius_m", "wall_stiffness"):
+        assert planned[key] == pytest.approx(built[key], rel=1e-12), key
+    assert planned["time_step_limits_s"] == pytest.approx(built["time_step_limits_s"], rel=1e-12)
+    for key in ("particles", "per_particle", "cells"):
+        assert planned["memory_bytes"][key] == built["memory_bytes"][key], key
+    for name, f in built["wall_fields"].items():
+        est = planned["wall_fields"][name]
+        assert est["grid_nodes"] == f["grid_nodes"] and f["stored_nodes"] <= f["grid_nodes"], name
+        assert f["stored_nodes"] <= est["stored_nodes"] <= BAND_ESTIMATE_TOL * f["stored_nodes"], (name, est, f)

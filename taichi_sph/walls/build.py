@@ -35,8 +35,10 @@ class Surface:
     cached: bool = False
 
     def fluid_distance(self, pts: np.ndarray) -> np.ndarray:
-        """Distance of points from the surface on its fluid side (< 0 on a solid side) [m]."""
-        if isinstance(self.shape, geo.TriangleMesh):
+        """Distance of points from the surface on its fluid side (< 0 on a solid side) [m]:
+        a mesh's from its voxelised grid once built (what the run sees), before that exact
+        (brute force, :meth:`TriangleMesh.closest`)."""
+        if isinstance(self.shape, geo.TriangleMesh) and self.grid is not None:
             phi, state = self.grid.sample_host(pts)
             # outside the grid: away from the surface, on the outer side of a closed mesh
             phi = np.where(state == 0, np.inf, phi)
@@ -58,11 +60,12 @@ class Wall:
     mesh: object = None  # geo.TriangleMesh (3D mesh walls)
     chains: list = field(default_factory=list)  # 2D: [(points (K, 2), closed)] of the wall's outline
     build_seconds: float = 0.0  # time to voxelise (or read from the cache)
+    plan_report: dict | None = None  # the field size estimated before voxelising (taichi_sph.plan)
 
     def field_report(self) -> dict:
         """Stored and dense node counts of the wall's grids, and how they were made."""
         meshes = [s for s in self.surfaces if isinstance(s.shape, geo.TriangleMesh)]
-        return {"stored_nodes": int(sum(s.grid.n_nodes for s in self.surfaces)),
+        return {"stored_nodes": int(sum(s.grid.n_band_nodes for s in self.surfaces)),
                 "grid_nodes": int(sum(s.grid.n_grid_nodes for s in self.surfaces)),
                 "seconds": self.build_seconds,
                 "source": ("cache" if meshes and all(s.cached for s in meshes)

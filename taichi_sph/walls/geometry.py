@@ -307,8 +307,9 @@ class TriangleMesh(Shape):
     """A 3D triangle mesh held on the host: ``vertices`` (V, 3) float64 [m], ``faces``
     (F, 3) int64, and ``closed`` (a watertight solid, negative inside) or an open surface.
 
-    ``closest`` is exact but brute force, O(N * F) work in chunks: meant for tests and
-    small point sets, not for voxelising a large mesh.  trimesh's own
+    ``closest`` is exact: a bounding-sphere test over every triangle (O(N * F), cheap)
+    leaves a few candidates per point for the exact point-triangle distance; meant for
+    tests, seeding and info, not for voxelising a large mesh.  trimesh's own
     ``proximity.closest_point`` / ``contains`` need the optional ``rtree`` package, which
     is not a dependency, so the per-triangle query ``trimesh.triangles.closest_point`` is
     used and the sign of a closed mesh comes from the generalised winding number (exact
@@ -348,25 +349,31 @@ class TriangleMesh(Shape):
         h.update(np.ascontiguousarray(self.faces, dtype="<i8").tobytes())
         return h.hexdigest()
 
-    def closest(self, pts, chunk_pairs: int = 250_000):
+    def closest(self, pts, chunk_pairs: int = 2_000_000):
         from trimesh.triangles import closest_point as closest_on_triangles
 
         pts = np.asarray(pts, float)
         tri = self.vertices[self.faces]  # (F, 3, 3)
         n_faces = len(tri)
+        # each triangle's bounding sphere brackets its distance by |p - c| -+ r: only the
+        # triangles whose lower bound is below the smallest upper bound can be the closest
+        centre = tri.mean(axis=1)
+        radius = np.max(np.linalg.norm(tri - centre[:, None, :], axis=2), axis=1)
         q = np.empty_like(pts)
         phi = np.empty(len(pts))
         step = max(1, chunk_pairs // n_faces)
         for s in range(0, len(pts), step):
             p = pts[s : s + step]
-            # every (point, triangle) pair of the chunk
-            cand = closest_on_triangles(np.tile(tri, (len(p), 1, 1)), np.repeat(p, n_faces, axis=0))
-            cand = cand.reshape(len(p), n_faces, 3)
-            d2 = np.sum((cand - p[:, None, :]) ** 2, axis=2)
-            k = np.argmin(d2, axis=1)
-            rows = np.arange(len(p))
-            q[s : s + step] = cand[rows, k]
-            dist = np.sqrt(d2[rows, k])
+            dc = np.linalg.norm(p[:, None, :] - centre[None, :, :], axis=2)  # (n, F)
+            upper = np.min(dc + radius, axis=1)
+            pi, ti = np.nonzero(dc - radius <= upper[:, None])
+            cand = closest_on_triangles(tri[ti], p[pi])
+            d2 = np.sum((cand - p[pi]) ** 2, axis=1)
+            order = np.lexsort((d2, pi))  # by point, nearest first
+            first = order[np.r_[True, pi[order][1:] != pi[order][:-1]]]
+            k = ti[first]
+            q[s : s + step] = cand[first]
+            dist = np.sqrt(d2[first])
             if self.closed:
                 inside = np.abs(self.winding_number(p)) > 0.5
             else:

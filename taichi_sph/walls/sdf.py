@@ -65,6 +65,12 @@ class VoxelGrid:
         """Nodes of the full (dense) grid."""
         return int(np.prod(self.shape))
 
+    @property
+    def n_band_nodes(self) -> int:
+        """Grid nodes that lie in stored bricks (n_nodes less the padding of the bricks
+        that reach past the grid's last nodes): at most n_grid_nodes."""
+        return int(np.sum(brick_node_counts(self.shape)[self.slot >= 0]))
+
     def node_positions(self) -> np.ndarray:
         """(prod(shape), D) positions of the dense grid nodes, x index fastest."""
         return node_positions(self.origin, self.voxel, self.shape)
@@ -112,6 +118,38 @@ def node_positions(origin, voxel, shape) -> np.ndarray:
     axes = [origin[a] + voxel * np.arange(n) for a, n in enumerate(shape)]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.stack([m.ravel(order="F") for m in mesh], axis=1)
+
+
+def brick_node_counts(shape) -> np.ndarray:
+    """Grid nodes in each brick (x fastest, as ``slot``): BRICK^D, fewer at the far faces."""
+    per_axis = [np.minimum(BRICK, n - BRICK * np.arange(-(-n // BRICK))) for n in shape]
+    mesh = np.meshgrid(*per_axis, indexing="ij")
+    return np.prod(np.stack([m.ravel(order="F") for m in mesh]), axis=0)
+
+
+def band_estimate(shape_fn, lo, hi, voxel: float, band: float) -> dict:
+    """The narrow band of a surface on [lo, hi] estimated from one distance per brick,
+    without voxelising: a brick counts as stored when the unsigned distance of its centre,
+    ``shape_fn(points) -> (N,)`` [m], is within `band` plus the brick's half diagonal (an
+    upper bound of what :func:`compress` keeps, as distances change by at most the step).
+    Returns stored bricks, all bricks, band nodes (grid nodes in stored bricks) and the
+    node slots the stored bricks take in memory."""
+    lo = np.asarray(lo, float)
+    n = grid_shape(lo, np.asarray(hi, float), voxel)
+    dim = len(n)
+    bricks = tuple(-(-k // BRICK) for k in n)
+    first = [BRICK * np.arange(b) for b in bricks]
+    last = [np.minimum(f + BRICK - 1, k - 1) for f, k in zip(first, n)]
+    centre = [lo[a] + voxel * 0.5 * (first[a] + last[a]) for a in range(dim)]
+    half = [0.5 * voxel * (last[a] - first[a]) for a in range(dim)]
+    mc = np.meshgrid(*centre, indexing="ij")
+    mh = np.meshgrid(*half, indexing="ij")
+    pts = np.stack([m.ravel(order="F") for m in mc], axis=1)
+    reach = band + np.sqrt(np.sum(np.stack([m.ravel(order="F") for m in mh], axis=1) ** 2, axis=1))
+    keep = np.abs(shape_fn(pts)) <= reach
+    return {"stored_bricks": int(keep.sum()), "bricks": int(keep.size),
+            "band_nodes": int(np.sum(brick_node_counts(n)[keep])),
+            "node_slots": int(keep.sum()) * BRICK ** dim, "grid_nodes": int(np.prod(n))}
 
 
 def brick_diagonal(dim: int, voxel: float) -> float:
@@ -203,10 +241,9 @@ def voxelise_mesh(mesh, lo, hi, voxel: float, band: float, cache_dir: Path | Non
     n = grid_shape(lo, hi, voxel)
     key = _cache_key(mesh.content_hash(), lo, voxel, n, band)
     path = None if cache_dir is None else Path(cache_dir) / f"{key}.npz"
-    if path is not None and path.is_file():
-        grid = _read_cache(path)
-        if grid is not None:
-            return grid, True
+    grid = cached_mesh_grid(mesh, lo, hi, voxel, band, cache_dir)
+    if grid is not None:
+        return grid, True
     from .mesh_sdf import mesh_distance_grid
 
     # exact distances over every brick that is kept: the band plus a brick diagonal
@@ -216,6 +253,17 @@ def voxelise_mesh(mesh, lo, hi, voxel: float, band: float, cache_dir: Path | Non
     if path is not None:
         _write_cache(path, grid)
     return grid, False
+
+
+def cached_mesh_grid(mesh, lo, hi, voxel: float, band: float, cache_dir: Path | None) -> VoxelGrid | None:
+    """The cached field of :func:`voxelise_mesh`'s arguments, or None (no cache folder,
+    never built on this grid, or an unreadable file); builds nothing."""
+    if cache_dir is None:
+        return None
+    lo = np.asarray(lo, float)
+    n = grid_shape(lo, np.asarray(hi, float), voxel)
+    path = Path(cache_dir) / f"{_cache_key(mesh.content_hash(), lo, voxel, n, band)}.npz"
+    return _read_cache(path) if path.is_file() else None
 
 
 def default_cache_dir() -> Path:

@@ -1,0 +1,263 @@
+"""What a case needs, worked out on the host before anything is compiled: the element
+count, the cell grid, the wall fields' size, memory and the time-step limits.
+
+``taichi-sph info`` prints :func:`case_info` in about a second: no Taichi fields, no kernel
+compilation and no voxelising.  A mesh wall's field is read from the cache when an
+earlier run built it on the same grid; otherwise its band is estimated from one distance
+per brick, and the elements it removes from the lattice are found from exact
+point-triangle distances (the run samples the voxelised field instead, so the count may
+differ by the few elements that lie within a voxel of the s0/2 clearance).
+:meth:`Simulation.info` returns the same numbers from the built run.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .integrator import time_step_limits
+from .kernels import SmoothingKernel
+from .neighbors import GRID_BYTES_PER_PARTICLE, cell_counts, cell_grid_bytes
+from .parameters import ETA2_FACTOR, Constants
+from .state import particle_bytes
+from .walls import geometry as geo
+from .walls.build import band_width, prepare_walls
+from .walls.contact import stiffness
+from .walls.law_registry import THERMAL_WALLS
+from .walls.sdf import band_estimate, cached_mesh_grid, default_cache_dir
+from .walls.wall_laws import p_function, thermal_sublayer_y_plus
+
+REAL_BYTES = {"f32": 4, "f64": 8}
+EXACT_PAIR_LIMIT = 20_000_000  # point-triangle pairs info may spend on a mesh's elements (~10 s)
+
+
+def kernel_of(cfg) -> SmoothingKernel:
+    """The case's smoothing kernel (host side: h and R, no Taichi needed)."""
+    return SmoothingKernel(cfg.method.kernel, cfg.case.dimension, cfg.method.kernel_distance_factor
+                           * cfg.method.element_size)
+
+
+def contact_reach(cfg, kernel) -> float:
+    """[m] the farthest an element feels a wall or a neighbour: what the wall grids cover."""
+    s0 = cfg.method.element_size
+    return max([kernel.radius] + [max(w.normal_distance_factor, w.tangential_distance_factor) * s0
+                                  for w in cfg.walls])
+
+
+def constants_of(cfg, kernel, lattice_moment: bool = True) -> Constants:
+    """The build-time numbers of the case (:class:`Constants`).  The lattice moment is
+    evaluated by the kernel's own Taichi function; ``lattice_moment=False`` leaves it NaN
+    (for host-only plans, which do not start Taichi)."""
+    s0 = cfg.method.element_size
+    thermal = bool(cfg.thermal.enabled)
+    return Constants(dim=cfg.case.dimension, element_size=s0, mass=cfg.fluid.density * s0 ** cfg.case.dimension,
+                     rho0=cfg.fluid.density, h=kernel.h, radius=kernel.radius, eos=cfg.fluid.equation_of_state,
+                     tait_exponent=float(cfg.fluid.tait_exponent),
+                     lattice_moment=(-kernel.lattice_second_moment(s0, ETA2_FACTOR * kernel.h ** 2)
+                                     if lattice_moment else float("nan")),
+                     thermal=thermal,
+                     # temperatures relative to the fluid's initial temperature: the small
+                     # increments of slow heating would otherwise round away in f32
+                     t_ref=float(cfg.fluid.initial_temperature) if thermal else 0.0)
+
+
+def rest_limits(cfg, consts) -> dict:
+    """The time-step limits [s] of the case at rest under gravity (what info prints)."""
+    fl = cfg.fluid
+    return time_step_limits(consts, fl.sound_speed, fl.viscosity,
+                            fl.specific_heat if consts.thermal else 0.0,
+                            fl.thermal_conductivity if consts.thermal else 0.0,
+                            cfg.method.time_step_factor, 0.0, float(np.linalg.norm(fl.gravity)), cfg.walls)
+
+
+def field_report(wall, reach: float, cache_dir=None) -> dict:
+    """The size of a wall's distance fields: from its grids once built, else from the
+    cache, else estimated (band_estimate).  Keys: stored_nodes (grid nodes in stored
+    bricks), grid_nodes, node_slots (memory, bricks padded), bricks, source, seconds."""
+    if getattr(wall, "plan_report", None) is not None:
+        return wall.plan_report
+    t0 = time.perf_counter()
+    if all(s.grid is not None for s in wall.surfaces):
+        rep = wall.field_report()
+        grids = [s.grid for s in wall.surfaces]
+        rep.update(node_slots=int(sum(g.n_nodes for g in grids)), bricks=int(sum(len(g.slot) for g in grids)),
+                   estimated=False)
+        return rep
+    band = band_width(wall.config, reach)
+    voxel = wall.config.voxel_size
+    out = {"stored_nodes": 0, "grid_nodes": 0, "node_slots": 0, "bricks": 0}
+    sources = set()
+    for s in wall.surfaces:
+        grid = None
+        if isinstance(s.shape, geo.TriangleMesh):
+            grid = cached_mesh_grid(s.shape, s.lo, s.hi, voxel, band, cache_dir)
+            if grid is not None:
+                s.grid, s.cached = grid, True
+        if grid is not None:
+            part = {"stored_nodes": grid.n_band_nodes, "grid_nodes": grid.n_grid_nodes, "node_slots": grid.n_nodes,
+                    "bricks": len(grid.slot)}
+            sources.add("cache")
+        else:
+            if isinstance(s.shape, geo.TriangleMesh):
+                open_mesh = geo.TriangleMesh(s.shape.vertices, s.shape.faces, closed=False)  # no winding numbers
+                distance = lambda pts, sh=open_mesh: sh.closest(pts)[1]  # noqa: E731
+                sources.add("mesh not voxelised yet, band estimated")
+            else:
+                distance = lambda pts, sh=s.shape: sh.closest(pts)[1]  # noqa: E731
+                sources.add("exact primitive, band estimated")
+            est = band_estimate(distance, s.lo, s.hi, voxel, band)
+            part = {"stored_nodes": est["band_nodes"], "grid_nodes": est["grid_nodes"],
+                    "node_slots": est["node_slots"], "bricks": est["bricks"]}
+        for k in out:
+            out[k] += int(part[k])
+    out.update(source=", ".join(sorted(sources)), seconds=time.perf_counter() - t0,
+               estimated=any("estimated" in x for x in sources))
+    wall.plan_report = out  # a wall not built yet: estimated once
+    return out
+
+
+def wall_field_bytes(reports, dim: int, real_bytes: int) -> int:
+    """Device memory of the wall fields: distance and offset per node slot, a slot per brick."""
+    return sum(r["node_slots"] * real_bytes * (1 + dim) + 4 * r["bricks"] for r in reports)
+
+
+def wall_law_text(cfg, k: int) -> str:
+    """One line on wall k's tangential law and thermal type."""
+    w = cfg.walls[k]
+    thermal = bool(cfg.thermal.enabled)
+    text = w.boundary_type
+    turbulent = w.boundary_type == "no_slip_turbulent"
+    if turbulent:
+        text += f" (kappa {w.kappa:g}, E {w.log_law_e:g}, y+_v {w.viscous_sublayer_y_plus:g}"
+        text += f", k_s {w.roughness:g} m)" if w.roughness > 0 else ", smooth)"
+    if thermal and THERMAL_WALLS[w.thermal_boundary_type].heats:
+        text += f", fixed temperature {w.temperature:g} K"
+        if turbulent:
+            ypt = thermal_sublayer_y_plus(prandtl(cfg), w.wall_prandtl_number, w.kappa, w.log_law_e)
+            text += (f" (Pr_w {w.wall_prandtl_number:g}, "
+                     f"P = {p_function(prandtl(cfg), w.wall_prandtl_number, w.kappa):.4g}, y+_T = {ypt:.4g})")
+    elif thermal:
+        text += ", adiabatic"
+    return text
+
+
+def prandtl(cfg) -> float:
+    """Pr = mu c_p / k of the fluid [-]."""
+    fl = cfg.fluid
+    return fl.viscosity * fl.specific_heat / fl.thermal_conductivity
+
+
+def thermal_info(cfg):
+    """None without the thermal model, else Pr and the thermal diffusivity [m2/s]."""
+    if not cfg.thermal.enabled:
+        return None
+    fl = cfg.fluid
+    return {"prandtl": prandtl(cfg), "diffusivity_m2_s": fl.thermal_conductivity / (fl.density * fl.specific_heat)}
+
+
+def wall_stiffness(cfg, name: str) -> float:
+    """K of eq. (2-50) at the reference density [N/m (3D), N/m per m (2D)]."""
+    w = next(w for w in cfg.walls if w.name == name)
+    return stiffness(w.stiffness_factor, cfg.fluid.density, cfg.fluid.sound_speed, cfg.method.element_size,
+                     cfg.case.dimension)
+
+
+def info_numbers(cfg, backend_name: str, precision: str, particles: int, particles_exact: bool,
+                 walls, reach: float, cache_dir=None) -> dict:
+    """The derived numbers of a case (what ``taichi-sph info`` prints) for `particles`
+    elements and the prepared `walls` (built or not)."""
+    kernel = kernel_of(cfg)
+    consts = constants_of(cfg, kernel, lattice_moment=False)
+    real_bytes = REAL_BYTES[precision]
+    lim = rest_limits(cfg, consts)
+    cells = cell_counts(cfg.domain.min, cfg.domain.max, kernel.radius)
+    per_particle = particle_bytes(cfg.case.dimension, consts.thermal, real_bytes) + GRID_BYTES_PER_PARTICLE
+    reports = {w.name: field_report(w, reach, cache_dir) for w in walls}
+    return {
+        "case": cfg.case.name,
+        "dimension": cfg.case.dimension,
+        "backend": backend_name,
+        "precision": precision,
+        "particles": int(particles),
+        "particles_exact": bool(particles_exact),
+        "element_size_m": cfg.method.element_size,
+        "element_mass_kg": consts.mass,
+        "kernel": cfg.method.kernel,
+        "smoothing_length_m": kernel.h,
+        "kernel_radius_m": kernel.radius,
+        "cells": list(cells),
+        "time_step_limits_s": lim,
+        "time_step_s": cfg.method.fixed_time_step or min(lim.values()),
+        "fixed_time_step": cfg.method.fixed_time_step is not None,
+        "wall_stiffness": {w.name: wall_stiffness(cfg, w.name) for w in cfg.walls},
+        "wall_fields": reports,
+        "wall_laws": {w.name: wall_law_text(cfg, k) for k, w in enumerate(cfg.walls)},
+        "thermal": thermal_info(cfg),
+        "memory_bytes": {
+            "particles": per_particle * int(particles),
+            "per_particle": per_particle,
+            "cells": cell_grid_bytes(int(np.prod(cells))),
+            "walls": wall_field_bytes(reports.values(), cfg.case.dimension, real_bytes),
+        },
+    }
+
+
+def case_info(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None) -> tuple[dict, list[str]]:
+    """(info numbers, warnings) of the validated case `cfg` without building it: the
+    checks of a build that need no Taichi run (geometry, memory, seeding) and raise
+    CaseError as a build would."""
+    from . import backend
+    from .builder import check_element_count, check_wall_memory, wall_input_errors
+    from .seeding import seed
+
+    warnings: list[str] = []
+    kernel = kernel_of(cfg)
+    reach = contact_reach(cfg, kernel)
+    with wall_input_errors():
+        walls = prepare_walls(cfg, reach, warnings)
+    check_element_count(cfg, walls)
+    check_wall_memory(cfg, walls)
+    cache = default_cache_dir() if wall_cache is None else wall_cache
+    for w in walls:  # cached mesh fields are read: seeding then samples them, as a run would
+        field_report(w, reach, cache)
+    exact = True
+    for w in walls:
+        for s in w.surfaces:
+            if isinstance(s.shape, geo.TriangleMesh) and s.grid is None:
+                exact = False  # exact distances to the triangles instead of the field the run samples
+    pairs = _mesh_pairs(cfg, walls)
+    if pairs > EXACT_PAIR_LIMIT:
+        unmeasured = [w for w in walls if any(isinstance(s.shape, geo.TriangleMesh) and s.grid is None
+                                              for s in w.surfaces)]
+        warnings.append(f"{cfg.source}: the elements inside the mesh walls "
+                        f"{', '.join(repr(w.name) for w in unmeasured)} are not subtracted (too many to measure "
+                        f"without the voxelised field; run once to cache it): the count is an upper bound")
+        walls_for_seed = [w for w in walls if w not in unmeasured]
+    else:
+        walls_for_seed = walls
+    x0 = seed(cfg, walls_for_seed, warnings)[0]
+    from .report import case_warnings
+
+    warnings += case_warnings(cfg, rest_limits(cfg, constants_of(cfg, kernel, lattice_moment=False)))
+    info = info_numbers(cfg, backend.resolve(arch), precision, len(x0), exact and pairs <= EXACT_PAIR_LIMIT,
+                        walls, reach, cache)
+    return info, warnings
+
+
+def _mesh_pairs(cfg, walls) -> int:
+    """Point-triangle pairs of seeding against the unbuilt mesh walls (an upper bound:
+    every lattice point of every block against every triangle)."""
+    from .seeding import block_box, lattice_counts
+
+    faces = sum(len(s.shape.faces) for w in walls for s in w.surfaces
+                if isinstance(s.shape, geo.TriangleMesh) and s.grid is None)
+    if not faces:
+        return 0
+    s0 = cfg.method.element_size
+    n = 0
+    for b in cfg.fluid_blocks:
+        lo, hi = block_box(cfg, b, walls)
+        n += int(np.prod(lattice_counts(lo, np.maximum(hi, lo + s0), s0)))
+    return n * faces * (2 if any(s.shape.closed for w in walls for s in w.surfaces
+                                 if isinstance(s.shape, geo.TriangleMesh)) else 1)
