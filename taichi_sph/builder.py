@@ -7,34 +7,27 @@ check everything before Taichi allocates anything).
 
 from __future__ import annotations
 
-import contextlib
-import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import backend
-from .config import CaseError
 from .equations.scheme import WeaklyCompressibleScheme
 from .integrator import Midpoint, Stepper
-from .neighbors import CellGrid
 from .kernels import SmoothingKernel
+from .neighbors import CellGrid
 from .parameters import Constants, Parameters
-from .plan import constants_of, contact_reach, kernel_of
+from .plan import check_element_count, check_wall_memory, constants_of, contact_reach, kernel_of, wall_input_errors
 from .probes import ProbeSet
-from .seeding import block_box, lattice_counts, seed
+from .seeding import seed
 from .state import ParticleState
-from .walls.build import WallInputError, grid_nodes, prepare_walls, voxelise_walls
+from .walls.build import prepare_walls, voxelise_walls
 from .walls.cutting import ThinWalls
 from .walls.field import WallSet
 from .walls.host import WallHost
 from .walls.interaction import WallInteraction
 from .walls.snapshot import ContactSnapshot
 
-MEMORY_FRACTION = 0.8  # a case may plan for at most this share of the machine's memory
-HOST_BYTES_PER_ELEMENT = 400  # seeding arrays (float64) plus the Taichi fields, per element
-HOST_BYTES_PER_NODE = 8 * 4 * 6  # float64 closest-point temporaries while voxelising, per node
 SNAPSHOT_CONTACTS_PER_ELEMENT = 3  # room for wall-load contacts: an element in a corner touches <= 3 walls
 
 
@@ -116,44 +109,3 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
     return Parts(backend=arch_name, consts=consts, params=params, kernel=kernel, state=state, grid=grid,
                  walls=walls, scheme=scheme, stepper=stepper, probes=probes, initial=initial, reach=reach,
                  warnings=warnings)
-
-
-def _memory_bytes() -> int:
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):  # not POSIX: assume a laptop
-        return 8 << 30
-
-
-@contextlib.contextmanager
-def wall_input_errors():
-    """Bad wall input (WallInputError) surfaces as the CaseError it is."""
-    try:
-        yield
-    except WallInputError as exc:
-        raise CaseError(str(exc)) from None
-
-
-def check_element_count(cfg, walls) -> None:
-    """CaseError when the fluid blocks need more memory than the machine has."""
-    s0 = cfg.method.element_size
-    n = 0
-    for b in cfg.fluid_blocks:
-        lo, hi = block_box(cfg, b, walls)
-        n += math.prod(lattice_counts(lo, np.maximum(hi, lo + s0), s0))
-    need = n * HOST_BYTES_PER_ELEMENT
-    if need > MEMORY_FRACTION * _memory_bytes():
-        raise CaseError(f"{cfg.source}: [method] element_size: expected a spacing whose {n:.3g} elements fit in "
-                        f"memory (~{need / 2**30:.3g} GiB needed, {_memory_bytes() / 2**30:.3g} GiB here), "
-                        f"got {cfg.method.element_size!r}")
-
-
-def check_wall_memory(cfg, walls) -> None:
-    """CaseError for a wall whose grid does not fit in memory while it is built."""
-    for k, w in enumerate(walls):
-        nodes = grid_nodes([w])
-        need = nodes * HOST_BYTES_PER_NODE
-        if need > MEMORY_FRACTION * _memory_bytes():
-            raise CaseError(f"{cfg.source}: [[walls]] #{k + 1} ('{w.name}') voxel_size: expected a voxel whose "
-                            f"{nodes:.3g} grid nodes fit in memory (~{need / 2**30:.3g} GiB needed, "
-                            f"{_memory_bytes() / 2**30:.3g} GiB here), got {w.config.voxel_size!r}")

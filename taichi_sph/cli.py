@@ -206,7 +206,8 @@ def _cmd_run(args) -> int:
 
         names = fields.field_names(config)
         if args.gui not in names:
-            raise CaseError(f"--gui {args.gui}: not available for this case; expected one of: {', '.join(names)}")
+            raise CaseError(f"--gui {args.gui}: no such field for this case{fields.suggestion(args.gui, names)} "
+                            f"(fields: {', '.join(names)})")
         try:
             check_display()  # before the kernels compile: no display, no point building
         except ViewerUnavailable as exc:

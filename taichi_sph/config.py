@@ -20,7 +20,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from .errors import BackendUnavailable, CaseError, Checker, where  # noqa: F401  (also their old import paths)
+from .errors import BackendUnavailable, CaseError, Checker, did_you_mean, where  # noqa: F401  (also their old import paths)
 from .schema import REQUIRED, SECTION_BY_NAME, SECTIONS, Section
 from .walls.law_registry import THERMAL_WALLS, WALL_LAWS
 
@@ -95,7 +95,7 @@ class _Checker(Checker):
             return v
         if kind == "choice":
             if not isinstance(v, str) or v not in key.choices:
-                self.fail(where, "one of " + ", ".join(f"'{c}'" for c in key.choices), v)
+                self.fail(where, "one of " + ", ".join(f"'{c}'" for c in key.choices), v, options=key.choices)
             return v
         if kind in ("vec", "vec3"):
             n = 3 if kind == "vec3" else dim
@@ -129,8 +129,9 @@ class _Checker(Checker):
         for name in item:
             key = section.key(name)
             if key is None:
-                known = ", ".join(k.name for k in section.keys)
-                self.fail(_where(section, index, item, name), f"no such key (known keys: {known})", show_got=False)
+                known = [k.name for k in section.keys]
+                self.error(_where(section, index, item, name),
+                           f"no such key{did_you_mean(name, known)} (known keys: {', '.join(known)})")
             if key.shapes and shape in SECTION_BY_NAME["walls"].key("shape").choices and shape not in key.shapes:
                 self.fail(_where(section, index, item, name),
                           f"a key that applies to shape '{shape}' (this one is for {', '.join(key.shapes)})",
@@ -391,9 +392,33 @@ def load(path: str | Path, overrides: list[str] | None = None) -> "CaseConfig":
         raise CaseError(f"{path}: not valid TOML: {exc}") from None
     except UnicodeDecodeError:
         raise CaseError(f"{path}: not a text file") from None
-    if overrides:
-        raw = apply_overrides(raw, overrides, str(path))
-    return validate(raw, str(path), path.resolve().parent)
+    source, base = str(path), path.resolve().parent
+    if not overrides:
+        return validate(raw, source, base)
+    try:
+        return validate(apply_overrides(raw, overrides, source), source, base)
+    except CaseError as exc:
+        error = exc
+    raise _blame_override(raw, overrides, source, base, error) from None
+
+
+def _blame_override(raw, overrides, source, base, error: CaseError) -> CaseError:
+    """The error of a case that fails only with its --set overrides, naming the first
+    override that breaks it (``--set method.element_size=-1: [method] element_size: ...``);
+    `error` as it is when the file fails without them, or only their combination does."""
+    try:
+        validate(raw, source, base)
+    except CaseError:
+        return error
+    partial = raw
+    for item in overrides:
+        partial = apply_overrides(partial, [item], source)
+        try:
+            validate(partial, source, base)
+        except CaseError as exc:
+            text = str(exc)
+            return CaseError(f"--set {item}: {text[len(source) + 2:] if text.startswith(source + ': ') else text}")
+    return error
 
 
 def _parse_value(text: str):
@@ -409,16 +434,17 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "<dict>") -> 
     raw = copy.deepcopy(raw)
     for item in overrides:
         if "=" not in item:
-            raise CaseError(f"{source}: --set {item!r}: expected section.key=value")
+            raise CaseError(f"--set {item!r}: expected section.key=value")
         path, text = item.split("=", 1)
         parts = path.strip().split(".")
         value = _parse_value(text.strip())
         sec = SECTION_BY_NAME.get(parts[0])
         if sec is None:
-            raise CaseError(f"{source}: --set {path}: no such section '{parts[0]}'")
+            raise CaseError(f"--set {path}: no such section '{parts[0]}'{did_you_mean(parts[0], SECTION_BY_NAME)} "
+                            f"(sections: {', '.join(SECTION_BY_NAME)})")
         if sec.array:
             if len(parts) not in (3, 4):
-                raise CaseError(f"{source}: --set {path}: expected {parts[0]}.NAME_OR_INDEX.key=value "
+                raise CaseError(f"--set {path}: expected {parts[0]}.NAME_OR_INDEX.key=value "
                                 f"(or {parts[0]}.NAME_OR_INDEX.table.key=value for a sub-table)")
             items = raw.get(parts[0], [])
             target = None
@@ -427,16 +453,19 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "<dict>") -> 
             else:
                 target = next((it for it in items if isinstance(it, dict) and it.get("name") == parts[1]), None)
             if target is None:
-                raise CaseError(f"{source}: --set {path}: no {parts[0]} entry named or numbered '{parts[1]}'")
+                names = [str(it.get("name")) for it in items if isinstance(it, dict) and it.get("name") is not None]
+                raise CaseError(f"--set {path}: no {parts[0]} entry named or numbered '{parts[1]}'"
+                                f"{did_you_mean(parts[1], names)} (entries: "
+                                f"{', '.join(names) if names else 'none named'}; numbers 0..{len(items) - 1})")
             if len(parts) == 4:
                 sub = target.setdefault(parts[2], {})
                 if not isinstance(sub, dict):
-                    raise CaseError(f"{source}: --set {path}: '{parts[2]}' is not a table")
+                    raise CaseError(f"--set {path}: '{parts[2]}' is not a table")
                 target = sub
             target[parts[-1]] = value
         else:
             if len(parts) != 2:
-                raise CaseError(f"{source}: --set {path}: expected {parts[0]}.key=value")
+                raise CaseError(f"--set {path}: expected {parts[0]}.key=value")
             raw.setdefault(parts[0], {})[parts[1]] = value
     return raw
 

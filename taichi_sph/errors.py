@@ -16,6 +16,7 @@ Input errors name where they are the same way, with :func:`where` (``[fluid] vis
 
 from __future__ import annotations
 
+import difflib
 from typing import NoReturn
 
 
@@ -49,6 +50,27 @@ class RenderWarning(UserWarning):
 
 class ViewerUnavailable(RuntimeError):
     """No window can be shown (no display, or the window system refused); one-line message."""
+
+
+# --------------------------------------------------------------------------- suggestions
+
+def did_you_mean(word, options) -> str:
+    """``"; did you mean 'x'?"`` for the option closest to a mistyped `word` (difflib), or
+    ``""`` when none is close.
+
+    >>> did_you_mean("element_sise", ["element_size", "kernel"])
+    "; did you mean 'element_size'?"
+    >>> did_you_mean("zzz", ["speed"])
+    ''
+    """
+    if not isinstance(word, str):
+        return ""
+    options = [str(o) for o in options]
+    close = difflib.get_close_matches(word, options, n=1, cutoff=0.6)
+    if not close:  # a different case or separators ("Free-Slip")
+        norm = {o.lower().replace("-", "_").replace(" ", "_"): o for o in options}
+        close = [norm[k] for k in [word.lower().replace("-", "_").replace(" ", "_")] if k in norm]
+    return f"; did you mean '{close[0]}'?" if close else ""
 
 
 # --------------------------------------------------------------------------- locations
@@ -90,7 +112,8 @@ class Checker:
     def error(self, where: str, text: str) -> NoReturn:
         raise CaseError(f"{self.source}: {where}: {text}")
 
-    def fail(self, where: str, expected: str, got=None, show_got: bool = True) -> NoReturn:
+    def fail(self, where: str, expected: str, got=None, show_got: bool = True, options=None) -> NoReturn:
         """``<source>: <where>: expected <expected>, got <got!r>``; without ``, got ...`` when
-        ``show_got`` is false."""
-        self.error(where, f"expected {expected}" + (f", got {got!r}" if show_got else ""))
+        ``show_got`` is false; with ``; did you mean 'x'?`` when one of `options` is close to `got`."""
+        self.error(where, f"expected {expected}" + (f", got {got!r}" if show_got else "")
+                   + (did_you_mean(got, options) if options else ""))

@@ -32,6 +32,7 @@ from typing import Callable
 
 import numpy as np
 
+from .errors import did_you_mean
 from .walls.law_registry import WALL_LAWS
 
 
@@ -144,6 +145,17 @@ def array_name(name: str) -> str:
     return f.array_name if f is not None else name
 
 
+def suggestion(name: str, names) -> str:
+    """``"; did you mean 'speed'?"`` for a mistyped field name among `names` (a field given by
+    its frame array's name, "velocity", points to the field that reads it, "speed")."""
+    names = list(names)
+    for n in names:
+        f = FIELDS.get(n)
+        if f is not None and f.array_name == name and n != name:
+            return f"; did you mean '{n}' (the magnitude of the '{name}' array)?"
+    return did_you_mean(name, names)
+
+
 def field_values(sim, name: str) -> np.ndarray:
     """(N,) float values of field `name` for the live elements of `sim`.
 
@@ -151,7 +163,8 @@ def field_values(sim, name: str) -> np.ndarray:
     cfg = sim.config
     names = [n for n, f in FIELDS.items() if f.can_read(cfg)]
     if name not in names:
-        raise ValueError(f"field {name!r}: expected one of {', '.join(names)}")
+        raise ValueError(f"field {name!r}: no such field for this case{suggestion(name, names)} "
+                         f"(fields: {', '.join(names)})")
     return np.asarray(FIELDS[name].get(sim), float)
 
 

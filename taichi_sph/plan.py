@@ -12,23 +12,31 @@ differ by the few elements that lie within a voxel of the s0/2 clearance).
 
 from __future__ import annotations
 
+import contextlib
+import math
+import os
 import time
 
 import numpy as np
 
+from .errors import CaseError, WallInputError
 from .integrator import time_step_limits
 from .kernels import SmoothingKernel
 from .neighbors import GRID_BYTES_PER_PARTICLE, cell_counts, cell_grid_bytes
 from .parameters import ETA2_FACTOR, Constants
+from .seeding import block_box, lattice_counts, seed
 from .state import particle_bytes
 from .walls import geometry as geo
-from .walls.build import band_width, prepare_walls
+from .walls.build import band_width, grid_nodes, prepare_walls
 from .walls.contact import stiffness
 from .walls.law_registry import THERMAL_WALLS
 from .walls.sdf import band_estimate, cached_mesh_grid, default_cache_dir
 from .walls.wall_laws import p_function, thermal_sublayer_y_plus
 
 REAL_BYTES = {"f32": 4, "f64": 8}
+HOST_BYTES_PER_NODE = 8 * 4 * 6  # float64 closest-point temporaries while voxelising, per node
+HOST_BYTES_PER_ELEMENT = 400  # seeding arrays (float64) plus the Taichi fields, per element
+MEMORY_FRACTION = 0.8  # a case may plan for at most this share of the machine's memory
 EXACT_PAIR_LIMIT = 20_000_000  # point-triangle pairs info may spend on a mesh's elements (~10 s)
 
 
@@ -208,8 +216,6 @@ def case_info(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None) 
     checks of a build that need no Taichi run (geometry, memory, seeding) and raise
     CaseError as a build would."""
     from . import backend
-    from .builder import check_element_count, check_wall_memory, wall_input_errors
-    from .seeding import seed
 
     warnings: list[str] = []
     kernel = kernel_of(cfg)
@@ -248,8 +254,6 @@ def case_info(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None) 
 def _mesh_pairs(cfg, walls) -> int:
     """Point-triangle pairs of seeding against the unbuilt mesh walls (an upper bound:
     every lattice point of every block against every triangle)."""
-    from .seeding import block_box, lattice_counts
-
     faces = sum(len(s.shape.faces) for w in walls for s in w.surfaces
                 if isinstance(s.shape, geo.TriangleMesh) and s.grid is None)
     if not faces:
@@ -261,3 +265,45 @@ def _mesh_pairs(cfg, walls) -> int:
         n += int(np.prod(lattice_counts(lo, np.maximum(hi, lo + s0), s0)))
     return n * faces * (2 if any(s.shape.closed for w in walls for s in w.surfaces
                                  if isinstance(s.shape, geo.TriangleMesh)) else 1)
+
+
+# --- the checks of a build before Taichi allocates anything --------------------------------
+def _memory_bytes() -> int:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # not POSIX: assume a laptop
+        return 8 << 30
+
+
+@contextlib.contextmanager
+def wall_input_errors():
+    """Bad wall input (WallInputError) surfaces as the CaseError it is."""
+    try:
+        yield
+    except WallInputError as exc:
+        raise CaseError(str(exc)) from None
+
+
+def check_element_count(cfg, walls) -> None:
+    """CaseError when the fluid blocks need more memory than the machine has."""
+    s0 = cfg.method.element_size
+    n = 0
+    for b in cfg.fluid_blocks:
+        lo, hi = block_box(cfg, b, walls)
+        n += math.prod(lattice_counts(lo, np.maximum(hi, lo + s0), s0))
+    need = n * HOST_BYTES_PER_ELEMENT
+    if need > MEMORY_FRACTION * _memory_bytes():
+        raise CaseError(f"{cfg.source}: [method] element_size: expected a spacing whose {n:.3g} elements fit in "
+                        f"memory (~{need / 2**30:.3g} GiB needed, {_memory_bytes() / 2**30:.3g} GiB here), "
+                        f"got {cfg.method.element_size!r}")
+
+
+def check_wall_memory(cfg, walls) -> None:
+    """CaseError for a wall whose grid does not fit in memory while it is built."""
+    for k, w in enumerate(walls):
+        nodes = grid_nodes([w])
+        need = nodes * HOST_BYTES_PER_NODE
+        if need > MEMORY_FRACTION * _memory_bytes():
+            raise CaseError(f"{cfg.source}: [[walls]] #{k + 1} ('{w.name}') voxel_size: expected a voxel whose "
+                            f"{nodes:.3g} grid nodes fit in memory (~{need / 2**30:.3g} GiB needed, "
+                            f"{_memory_bytes() / 2**30:.3g} GiB here), got {w.config.voxel_size!r}")

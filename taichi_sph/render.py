@@ -226,8 +226,11 @@ def _check_field(run: _Run, field) -> str:
         raise RenderError(f"--field {field!r}: expected a field name, e.g. speed, pressure, density")
     mesh = run.frame(0)
     if not _has_field(mesh, field):
-        have = ", ".join(mesh.point_data.keys())
-        raise RenderError(f"--field {field}: the frames of {run.dir} have no '{field}' (they have: {have})")
+        arrays = list(mesh.point_data.keys())
+        names = [n for n in fields.FIELD_ORDER if _has_field(mesh, n)]
+        names += [a for a in arrays if a not in names and fields.array_name(a) == a]
+        raise RenderError(f"--field {field}: no such field in the frames of {run.dir}"
+                          f"{fields.suggestion(field, names + arrays)} (fields: {', '.join(names)})")
     return field
 
 

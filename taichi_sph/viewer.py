@@ -634,7 +634,8 @@ def run_viewer(sim, field: str = "speed", steps_per_frame: int | None = None, ma
 
     fields = available_fields(sim)
     if field not in fields:
-        raise ValueError(f"field {field!r} is not available for this case; expected one of: {', '.join(fields)}")
+        raise ValueError(f"field {field!r}: no such field for this case{_fields.suggestion(field, fields)} "
+                         f"(fields: {', '.join(fields)})")
     if steps_per_frame is not None and int(steps_per_frame) < 1:
         raise ValueError(f"steps_per_frame: expected at least 1, got {steps_per_frame}")
     if max_frames is not None and int(max_frames) < 1:

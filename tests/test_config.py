@@ -8,6 +8,7 @@ import pytest
 
 from conftest import CASE_3D, TINY_CASE, write_case
 from taichi_sph.config import CaseError, apply_overrides, load, validate
+from taichi_sph.errors import did_you_mean
 from taichi_sph.schema import REQUIRED, SECTION_BY_NAME
 
 SRC = "my_case.toml"  # the source name every message must start with
@@ -224,7 +225,7 @@ def test_bad_override_raises(case_id):
     with pytest.raises(CaseError) as exc:
         apply_overrides(TINY_CASE, [item], SRC)
     msg = str(exc.value)
-    assert "\n" not in msg and msg.startswith(SRC + ": "), msg
+    assert "\n" not in msg and msg.startswith("--set "), msg  # the override, not the file, is wrong
     for needle in needles:
         assert needle in msg, f"{needle!r} not in {msg!r}"
 
@@ -238,3 +239,40 @@ def test_override_with_an_invalid_value_fails_validation(item, needles):
     msg = _error(apply_overrides(TINY_CASE, [item], SRC))
     for needle in needles:
         assert needle in msg, f"{needle!r} not in {msg!r}"
+
+
+# --- what a user mistyped: the override named, the nearest name offered ---------------------------
+@pytest.mark.parametrize("override, message", [
+    ("method.element_sise=0.01", "--set method.element_sise=0.01: [method] element_sise: no such key; "
+                                 "did you mean 'element_size'? (known keys: element_size, "),
+    ("method.element_size=-1", "--set method.element_size=-1: [method] element_size: expected a number > 0 [m], "
+                               "got -1"),
+    ("method.kernel=wendlnd", "--set method.kernel=wendlnd: [method] kernel: expected one of 'wendland', 'cubic', "
+                              "'quintic', got 'wendlnd'; did you mean 'wendland'?"),
+    ("walls.tank.boundary_type=free-slip", "; did you mean 'free_slip'?"),
+    ("metod.element_size=0.01", "--set metod.element_size: no such section 'metod'; did you mean 'method'?"),
+    ("walls.tnk.damping_factor=1", "--set walls.tnk.damping_factor: no walls entry named or numbered 'tnk'; "
+                                   "did you mean 'tank'? (entries: tank; numbers 0..0)"),
+])
+def test_a_bad_override_is_named_with_a_suggestion(tmp_path, override, message):
+    path = write_case(tmp_path / "tiny.toml", TINY_CASE)
+    with pytest.raises(CaseError) as exc:
+        load(path, ["case.end_time=0.5", override])  # a good override before it is not blamed
+    text = str(exc.value)
+    assert "\n" not in text and message in text, text
+    if override.startswith("method."):
+        assert text.startswith(message)
+
+
+def test_a_bad_file_is_named_even_with_overrides(tmp_path):
+    raw = copy.deepcopy(TINY_CASE)
+    raw["fluid"]["viscosty"] = 1e-3
+    path = write_case(tmp_path / "typo.toml", raw)
+    with pytest.raises(CaseError) as exc:
+        load(path, ["case.end_time=0.5"])
+    assert str(exc.value).startswith(f"{path}: [fluid] viscosty: no such key; did you mean 'viscosity'? (known keys: ")
+
+
+def test_no_suggestion_when_nothing_is_close():
+    assert did_you_mean("zzz", ["speed", "pressure"]) == ""
+    assert did_you_mean("Free-Slip", ["free_slip", "no_slip_laminar"]) == "; did you mean 'free_slip'?"

@@ -83,9 +83,9 @@ def test_field_values_from_the_read_out_methods():
     assert fields.field_values(sim, "density").dtype == np.float64
     y = fields.field_values(sim, "y_plus")  # readable without a no-slip wall (NaN there), as before
     assert np.isnan(y[0]) and y[1] == 2.5
-    with pytest.raises(ValueError, match=r"^field 'temperature': expected one of speed, pressure, density, y_plus$"):
+    with pytest.raises(ValueError, match=r"^field 'temperature': no such field for this case \(fields: speed, pressure, density, y_plus\)$"):
         fields.field_values(sim, "temperature")
-    with pytest.raises(ValueError, match=r"^field 'vorticity': expected one of "):
+    with pytest.raises(ValueError, match=r"^field 'vorticity': no such field for this case \(fields: "):
         fields.field_values(sim, "vorticity")
     assert fields.field_values(FakeSim(_config(thermal=True)), "temperature").tolist() == [300.0, 301.0, 302.0]
 

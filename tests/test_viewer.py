@@ -118,7 +118,7 @@ def test_check_display_cases(tmp_path):
 
 
 def test_bad_field_and_options(sim2d):
-    with pytest.raises(ValueError, match="temperature.*expected one of: speed, pressure, density"):
+    with pytest.raises(ValueError, match=r"temperature.*no such field for this case \(fields: speed, pressure, density"):
         run_viewer(sim2d, field="temperature", show_window=False)
     with pytest.raises(ValueError, match="steps_per_frame"):
         run_viewer(sim2d, steps_per_frame=0, show_window=False)
@@ -161,7 +161,7 @@ def test_field_values_of_a_simulation(sim2d):
         values = viewer.field_values(sim2d, name)
         assert values.dtype == np.float64 and values.shape == (sim2d.n_particles,)
         np.testing.assert_array_equal(values, sim2d.field_values(name))
-    with pytest.raises(ValueError, match="field 'temperature': expected one of speed, pressure, density"):
+    with pytest.raises(ValueError, match=r"field 'temperature': no such field for this case \(fields: speed, pressure, density"):
         viewer.field_values(sim2d, "temperature")
 
 

@@ -66,7 +66,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import Checker, where
+from ..errors import Checker, did_you_mean, where
 from ..schema import MOTION_KEYS, MOTION_TYPES
 
 _J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -208,12 +208,13 @@ class Motion:
         kind = cfg.get("type")
         if kind not in cls.KEYS:
             w.refuse("type", "expected one of " + ", ".join(f"'{t}'" for t in cls.TYPES)
-                   + (f", got {kind!r}" if "type" in cfg else ", missing"))
+                   + (f", got {kind!r}{did_you_mean(kind, cls.TYPES)}" if "type" in cfg else ", missing"))
         required, optional = cls.KEYS[kind]
         known = required + optional
         for key in cfg:
             if key not in known:
-                w.refuse(str(key), f"unknown key for type '{kind}'; known keys: " + ", ".join(known))
+                w.refuse(str(key), f"unknown key for type '{kind}'{did_you_mean(key, known)} (known keys: "
+                         + ", ".join(known) + ")")
         for key in required:
             if key not in cfg:
                 w.refuse(key, f"missing: required for type '{kind}' (required keys: {', '.join(required)})")
