@@ -34,7 +34,7 @@ CONTACT_DENSITY_MARGIN = 1.05  # K of the time-step limit taken at 1.05 rho0
 CONTACT_STEP_FACTOR = 0.5  # dt <= 0.5 / (omega (1 + f_d)), omega = sqrt(K/m) of the wall spring
 FORCE_STEP_FACTOR = 0.25  # dt <= 0.25 sqrt(h / max|a|), Monaghan (1989)
 VISCOUS_STEP_FACTOR = 0.125  # dt <= 0.125 rho h^2 / mu, Morris et al. (1997)
-THERMAL_STEP_FACTOR = 0.1  # dt <= 0.1 rho c_p h^2 / k (FLUID.md)
+THERMAL_STEP_FACTOR = 0.1  # dt <= 0.1 rho c_p h^2 / k (docs/fluid.md (F-23))
 WALL_SHEAR_STEP_FACTOR = 1.0  # dt <= 1 / lambda, lambda = dF_t/dU / m of the stiffest wall shear contact
                               # (explicit damping is stable below 2 / lambda; half of that leaves room
                               # for the SPH viscous term acting on the same element)
@@ -169,7 +169,7 @@ class Stepper:
         return best
 
     def time_step_limits(self, time_step_factor, max_speed, max_accel, wall_configs) -> dict:
-        """The individual limits [s] (FLUID.md) for given max |v| [m/s] and max |a| [m/s^2]."""
+        """The individual limits [s] (docs/fluid.md (F-23)) for given max |v| [m/s] and max |a| [m/s^2]."""
         cs = self.consts
         c = self.params.value("c")
         mu = self.params.value("mu")

@@ -83,7 +83,7 @@ SECTIONS = (
     )),
     Section("thermal", "Heat transfer: a temperature per element, conduction between elements (Cleary & Monaghan "
                        "1999), `m c_p dT/dt = sum Q`, and heat from walls with `thermal_boundary_type = "
-                       "\"fixed_temperature\"` (WALLS.md 2-55..2-57). The time step obeys 0.1 rho c_p h^2 / k.", (
+                       "\"fixed_temperature\"` (docs/walls.md 2-55..2-57). The time step obeys 0.1 rho c_p h^2 / k.", (
         Key("enabled", "bool", False, "-", "Switch the thermal model on."),
     ), required=False),
     Section("method", "Discretisation and time stepping.", (
@@ -133,7 +133,7 @@ SECTIONS = (
             "(along gravity), so that a resting fluid starts near equilibrium."),
     ), array=True),
     Section("walls", "Walls, each a surface voxelised into a distance grid and touched the way a DEM code touches "
-                     "it: the spring-dashpot normal force of WALLS.md (2-49)/(2-50), a tangential law (2-51..2-54) "
+                     "it: the spring-dashpot normal force of docs/walls.md (2-49)/(2-50), a tangential law (2-51..2-54) "
                      "and wall heat (2-55..2-57). Closed shapes get a signed field; open ones (plane with `both`, "
                      "polyline, open meshes) an unsigned one, with fluid on both sides.", (
         Key("name", "name", doc="Wall name; used for columns in `walls.csv`."),

@@ -1,7 +1,7 @@
 """Initial particles: fluid blocks filled on a lattice of spacing s0.
 
 The first layer sits s0/2 inside each block face, so a block that touches a wall starts
-with its elements s0/2 from it (WALLS.md: in contact equilibrium with f_n = 0.5).
+with its elements s0/2 from it (docs/walls.md: in contact equilibrium with f_n = 0.5).
 Lattice points closer than s0/2 to a wall, or on a wall's solid side, are dropped (walls
 are measured where they are at t = 0); a block with ``inside_wall`` fills that closed wall
 from its bounds (cut to the domain, and to min/max when given).

@@ -3,7 +3,7 @@
 The case settles for 2 s (critically damped wall contact, artificial viscosity 0.05),
 then probes on the vertical line x = 0.5 m and the tank load are averaged over
 t = 2..3 s, sampled every 0.01 s.  The shipped case uses the wall pressure correction;
-the plain wall model of WALLS.md (correction off) is run too, to pin down its known
+the plain wall model of docs/walls.md (correction off) is run too, to pin down its known
 near-floor excess.
 """
 

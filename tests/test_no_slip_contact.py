@@ -1,4 +1,4 @@
-"""No-slip walls on single elements, WALLS.md (2-51)..(2-54), against closed forms.
+"""No-slip walls on single elements, docs/walls.md (2-51)..(2-54), against closed forms.
 
 A lone element has no SPH neighbours, so only gravity and its wall act on it.  Gravity
 presses it down onto a critically damped wall spring (f_d = 1): it rests at

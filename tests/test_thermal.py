@@ -1,4 +1,4 @@
-"""Heat transfer: m c_p dT/dt = sum Q (FLUID.md "Heat"; WALLS.md 2-55..2-57).
+"""Heat transfer: m c_p dT/dt = sum Q (docs/fluid.md (F-20), (F-21); docs/walls.md 2-55..2-57).
 
 Three simulations (compiling one costs ~5-10 s on this CPU, so each holds several checks):
 

@@ -1,4 +1,4 @@
-"""Thin walls (WALLS.md "Walls that are thin surfaces"): by default elements interact through a
+"""Thin walls (docs/walls.md "Thin walls"): by default elements interact through a
 wall; with `cut_interactions = true` pairs across it are dropped.
 
 Set-up: no gravity, a viscous fluid (1 Pa s) in two blocks either side of an open vertical

@@ -1,4 +1,4 @@
-"""Wall laws (taichi_sph.walls.wall_laws), WALLS.md eqs. (2-51)..(2-57).
+"""Wall laws (taichi_sph.walls.wall_laws), docs/walls.md eqs. (2-51)..(2-57).
 
 - u_tau solves the smooth and the rough (Cebeci-Bradshaw) log law: relative residual < 1e-6
   (measured <= 1e-12: Newton stops at a relative step of 1e-6, and converges quadratically);

@@ -5,7 +5,7 @@ import taichi as ti
 
 @ti.data_oriented
 class Continuity:
-    """``drho_i/dt = rho_i sum_j V_j v_ij . grad_i W_ij``, V_j = m / rho_j (FLUID.md)."""
+    """``drho_i/dt = rho_i sum_j V_j v_ij . grad_i W_ij``, V_j = m / rho_j (docs/fluid.md (F-7))."""
 
     def __init__(self, consts):
         self.mass = consts.mass

@@ -1,4 +1,4 @@
-"""Equations of state p(rho) [Pa] (FLUID.md), written into ``state.p`` per element."""
+"""Equations of state p(rho) [Pa] (docs/fluid.md (F-11), (F-12)), written into ``state.p`` per element."""
 
 import taichi as ti
 

@@ -5,7 +5,7 @@ import taichi as ti
 
 @ti.data_oriented
 class Pressure:
-    """``-sum_j m (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij`` (FLUID.md); p/rho^2 is taken once
+    """``-sum_j m (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij`` (docs/fluid.md (F-14)); p/rho^2 is taken once
     per element before the pair loop (``element``), after the equation of state."""
 
     def __init__(self, consts, state, real):

@@ -1,4 +1,4 @@
-"""The weakly compressible scheme (FLUID.md): which terms a case needs, and the loops
+"""The weakly compressible scheme (docs/fluid.md): which terms a case needs, and the loops
 that evaluate them.
 
 Two neighbour loops per step (see :mod:`taichi_sph.integrator`): the density rate at the

@@ -7,7 +7,7 @@
 - :mod:`.mesh_sdf` the Taichi mesh voxeliser
 - :mod:`.field`    the grids in Taichi fields, trilinear sampling, wall poses
 - :mod:`.motion`   prescribed rigid motion of a wall
-- :mod:`.contact`  eqs. (2-49)..(2-52) of WALLS.md: normal spring-dashpot, tangential force
+- :mod:`.contact`  eqs. (2-49)..(2-52) of docs/walls.md: normal spring-dashpot, tangential force
 - :mod:`.wall_laws` the law of the wall and the thermal wall function (2-53..2-57), one
   implementation for Python and kernels
 - :mod:`.loads`    contacts mapped onto a wall's faces (wall-load files)

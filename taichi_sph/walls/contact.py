@@ -1,4 +1,4 @@
-"""Element-wall contact, WALLS.md eqs. (2-49) and (2-50).
+"""Element-wall contact, docs/walls.md eqs. (2-49) and (2-50).
 
 Normal force (2-49), a linear spring-dashpot that never pulls::
 
@@ -9,7 +9,7 @@ Stiffness (2-50)::
 
     K = f_k rho_i c^2 s0^(D-2)               [N/m in 3D; N/m per m depth in 2D]
 
-Damping (interpretation fixed in WALLS.md): C = f_d 2 sqrt(m_i K), f_d the fraction of
+Damping (interpretation fixed in docs/walls.md): C = f_d 2 sqrt(m_i K), f_d the fraction of
 critical damping.  ``stiffness`` is (2-50) for the host (info, tests); the ``ti.func`` is
 what the solver runs.
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class WallLaw:
-    """A tangential wall law (WALLS.md (2-51)..(2-54)).
+    """A tangential wall law (docs/walls.md (2-51)..(2-54)).
 
     - ``code``: the integer the kernels branch on
     - ``no_slip``: a shear force acts while d < h_t (the kernels compile the shear code only

@@ -10,11 +10,11 @@ statements would be evaluated on Taichi expressions).  The public functions take
 strings for the law and return Python floats.
 
 Units: SI.  ``U`` tangential speed relative to the wall [m/s], ``d`` wall distance [m] (> 0, the
-caller has already floored it: ``d_eff`` of WALLS.md), ``rho`` density [kg/m^3], ``mu`` dynamic
+caller has already floored it: ``d_eff`` of docs/walls.md), ``rho`` density [kg/m^3], ``mu`` dynamic
 viscosity [Pa s], ``cp`` [J/(kg K)], ``k`` thermal conductivity [W/(m K)], ``roughness`` the
 equivalent sand-grain height ``k_s`` [m].
 
-Shear, WALLS.md (2-52)..(2-54), standard wall functions of Launder & Spalding (1974) with the
+Shear, docs/walls.md (2-52)..(2-54), standard wall functions of Launder & Spalding (1974) with the
 constants of Fluent 6 (``kappa = 0.4187``, ``E = 9.793``, ``y+_v = 11.225``)::
 
     y+ = rho u_tau d / mu,   u+ = U / u_tau
@@ -54,8 +54,8 @@ import taichi as ti
 from .law_registry import FREE_SLIP, LAW_CODES, NO_SLIP_LAMINAR, NO_SLIP_TURBULENT  # noqa: F401
 
 # --- constants -----------------------------------------------------------------------------
-# Fluent 6 standard wall functions (Launder & Spalding 1974), see
-# shared/reference/law_of_wall_constants.csv
+# standard wall functions of Launder & Spalding (1974), Comput. Methods Appl. Mech. Eng. 3,
+# 269-289, with the constants of the Fluent 6 User's Guide (eq. 12.10-1); see docs/walls.md (2-54)
 KAPPA = 0.4187  # von Karman constant [-]
 LOG_LAW_E = 9.793  # log-law constant E [-]; B = ln(E)/kappa = 5.449
 Y_PLUS_VISCOUS = 11.225  # y+_v: u+ = y+ meets ln(E y+)/kappa here (fixed point 11.2247)
