@@ -6,7 +6,7 @@
     taichi-sph info CASE.toml [--arch ...] [--precision ...] [--set section.key=value]...
     taichi-sph validate RUN_DIR
     taichi-sph render RUN_DIR [--field F] [--out FILE|DIR] [--fps N] [--size WxH] [--camera C]
-                              [--clim LO,HI] [--frame N] [--walls-field pressure|shear] [--quiet]
+                              [--clim LO,HI] [--frame N | --time T] [--walls-field pressure|shear] [--quiet]
     taichi-sph schema
 
 Exit status: 0 success; 2 bad input (the case file, an override or the command line),
@@ -90,6 +90,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="fixed colour range in the field's unit (default: 1st-99th percentile of all frames)")
     render.add_argument("--frame", type=int, metavar="N",
                         help="the frame of a .png still (negative counts from the end; default -1)")
+    render.add_argument("--time", type=float, metavar="T",
+                        help="the frame of a .png still nearest the simulated time T [s] (instead of --frame)")
     render.add_argument("--walls-field", choices=fields.wall_field_names(),
                         help="colour the walls by their loads: "
                              + ", ".join(f"{n} [{fields.WALL_UNITS[n]}]" for n in fields.wall_field_names())
@@ -318,7 +320,8 @@ def _render(run_dir, quiet=False, **kw) -> int:
 
 def _cmd_render(args) -> int:
     return _render(args.run_dir, quiet=args.quiet, field=args.field, out=args.out, fps=args.fps, size=args.size,
-                   camera=args.camera, clim=args.clim, frame=args.frame, walls_field=args.walls_field)
+                   camera=args.camera, clim=args.clim, frame=args.frame, walls_field=args.walls_field,
+                   time=args.time)
 
 
 def _cmd_schema(args) -> int:

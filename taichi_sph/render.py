@@ -77,7 +77,7 @@ from pathlib import Path
 import numpy as np
 
 from . import fields
-from .colours import PERCENTILES, pad3, percentile_range
+from .colours import PERCENTILES, nice_ticks, pad3, percentile_range
 from .errors import RenderError, RenderWarning
 from .fields import UNITS, WALL_UNITS, field_label  # noqa: F401  (UNITS, WALL_UNITS: names kept for callers)
 
@@ -386,6 +386,26 @@ def _frame_index(frame, n: int, run_dir: Path) -> int:
     return i % n
 
 
+def _frame_at(time, run) -> int:
+    """The index of the frame nearest the simulated time `time` [s]; RenderError outside
+    the run's frames (by more than half their spacing)."""
+    try:
+        t = float(time)
+    except (TypeError, ValueError):
+        t = float("nan")
+    times = np.array([ft for ft, _ in run.frames], float)
+    if not np.isfinite(t):
+        raise RenderError(f"--time {time!r}: expected a simulated time in seconds")
+    spacing = float(np.max(np.diff(times))) if len(times) > 1 else 0.0
+    if t < times[0] - 0.5 * spacing or t > times[-1] + 0.5 * spacing:
+        raise RenderError(f"--time {time}: {run.dir} has frames from t = {times[0]:g} to {times[-1]:g} s")
+    i = int(np.argmin(np.abs(times - t)))
+    if abs(times[i] - t) > 1e-6 * max(abs(t), spacing, 1e-30):
+        warnings.warn(f"--time {time}: the nearest frame is frame {i} at t = {times[i]:g} s", RenderWarning,
+                      stacklevel=3)
+    return i
+
+
 def _default_fps(times: list[float]) -> float:
     if len(times) < 2:
         return FPS_RANGE[0]
@@ -546,9 +566,11 @@ class _Scene:
                                font_size=max(6, round(H / 48)), color="black")
         self.text.prop.SetVerticalJustificationToTop()
         _set_font(self.text.prop)
-        for sb in p.scalar_bars.values():
+        ranges = ([self.clim] if scalar else []) + ([self.walls_clim] if self.coloured_walls and self.wall_actors else [])
+        for sb, rng in zip(p.scalar_bars.values(), ranges):
             _set_font(sb.GetTitleTextProperty())
             _set_font(sb.GetLabelTextProperty())
+            _round_labels(sb, *rng)
         self._set_camera(camera, gravity)
 
     def _set_camera(self, camera, gravity) -> None:
@@ -785,8 +807,23 @@ class _Writer:
 # the run
 
 
+def _round_labels(bar, lo: float, hi: float) -> None:
+    """Label a colour bar at round values within (lo, hi) (colours.nice_ticks), not at
+    lo + k (hi - lo) / 4."""
+    from vtkmodules.vtkCommonCore import vtkDoubleArray
+
+    ticks = nice_ticks(lo, hi)
+    if len(ticks) < 2:
+        return
+    labels = vtkDoubleArray()
+    for t in ticks:
+        labels.InsertNextValue(float(t))
+    bar.SetUseCustomLabels(True)
+    bar.SetCustomLabels(labels)
+
+
 def render_run(run_dir, field: str = "speed", out=None, fps=None, size=(1280, 720), camera=None, clim=None,
-               frame=None, walls_field=None, progress=None, cmap: str = "viridis") -> Path:
+               frame=None, walls_field=None, progress=None, cmap: str = "viridis", time=None) -> Path:
     """Render the frames of a run directory to a video, a GIF, PNGs or one still; return the path.
 
     run_dir: the output directory of a run; field: speed | pressure | density | temperature |
@@ -795,11 +832,17 @@ def render_run(run_dir, field: str = "speed", out=None, fps=None, size=(1280, 72
     5..30); size: (width, height) [px] or "WxH"; camera: xy | xz | yz | iso |
     "px,py,pz;fx,fy,fz;ux,uy,uz"; clim: (lo, hi) fixed colour range in the field's unit
     (default :func:`colour_range`); frame: the frame of a .png still or of one PNG in a directory
-    (negative from the end); walls_field: pressure | shear: colour the walls by their loads
+    (negative from the end); time: instead of frame, the frame nearest this simulated time [s]
+    (a RenderWarning names the frame's own time when it differs); walls_field: pressure |
+    shear: colour the walls by their loads
     (walls.pvd); progress: callback(done, total) after each picture written; cmap: a matplotlib
     colour map name.  Raises RenderError for bad arguments (one line naming the argument).
     """
     run = _Run(run_dir)
+    if time is not None:
+        if frame is not None:
+            raise RenderError(f"--time {time}: give --frame or --time, not both")
+        frame = _frame_at(time, run)
     kind, path = _output(out, run.dir, frame)
     w, h = _parse_size(size, even=(kind == "mp4"))
     cam = _parse_camera(camera, run.dim)

@@ -13,7 +13,7 @@ import pytest
 
 from conftest import TINY_CASE
 from taichi_sph import fields
-from taichi_sph.colours import pad3, percentile_range
+from taichi_sph.colours import nice_ticks, pad3, percentile_range
 from taichi_sph.config import validate
 
 
@@ -118,3 +118,24 @@ def test_fields_imports_neither_taichi_nor_pyvista():
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('taichi', 'pyvista', 'vtk', 'vtkmodules')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+@pytest.mark.parametrize("lo, hi, ticks", [
+    (0.0, 6.53, [0, 2, 4, 6]),  # the bar read 6.53, 4.9, 3.27, ...
+    (0.1, 3.27, [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]),
+    (0.0, 1.0, [0, 0.25, 0.5, 0.75, 1.0]),
+    (-3.2, 4.1, [-2, 0, 2, 4]),
+    (0.0, 0.4123, [0, 0.1, 0.2, 0.3, 0.4]),
+    (1e-5, 3.3e-5, [1e-5, 1.5e-5, 2e-5, 2.5e-5, 3e-5]),
+])
+def test_colour_bar_ticks_are_round_and_inside_the_range(lo, hi, ticks):
+    got = nice_ticks(lo, hi)
+    np.testing.assert_allclose(got, ticks, rtol=0, atol=1e-12 * (hi - lo))
+    assert got[0] >= lo and got[-1] <= hi
+    step = float(np.diff(got).mean())
+    assert round(step / 10 ** np.floor(np.log10(step)), 9) in (1.0, 2.0, 2.5, 5.0)
+
+
+def test_colour_bar_ticks_of_an_empty_range():
+    assert nice_ticks(2.0, 2.0).tolist() == [2.0]
+    assert nice_ticks(float("nan"), 1.0).size == 0

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from types import SimpleNamespace
 
 import imageio.v3 as iio
 import numpy as np
@@ -342,3 +343,16 @@ def test_picture_of_is_a_picture_of_the_live_state(shared_simulation):
     assert _not_background(img) > 0.03 and _chromatic(_scene_part(img)).mean() > 0.005
     with pytest.raises(ValueError, match="temperature"):
         render.picture_of(sim, "temperature")
+
+
+def test_a_still_at_a_time_picks_the_nearest_frame():
+    from taichi_sph.render import _frame_at
+
+    run = SimpleNamespace(dir=Path("runs/x"), frames=[(0.1 * k, f"f{k}.vtp") for k in range(11)])
+    assert _frame_at(0.5, run) == 5
+    with pytest.warns(RenderWarning, match=r"--time 0.47: the nearest frame is frame 5 at t = 0.5 s"):
+        assert _frame_at(0.47, run) == 5
+    assert _frame_at(1.04, run) == 10  # within half a spacing of the last
+    for bad, text in [(1.2, "has frames from t = 0 to 1 s"), ("soon", "expected a simulated time in seconds")]:
+        with pytest.raises(RenderError, match=text):
+            _frame_at(bad, run)
