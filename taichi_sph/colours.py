@@ -56,5 +56,5 @@ def nice_ticks(lo: float, hi: float, target: int = 5) -> np.ndarray:
         return np.array([lo, hi])
     _, step, first, count = best
     ticks = first + step * np.arange(count)
-    ticks = np.round(ticks / step) * step  # no 0.30000000000000004
+    ticks = np.clip(np.round(ticks / step) * step, lo, hi)  # no 0.30000000000000004, no 9.999e-06 < lo
     return np.where(np.abs(ticks) < 1e-12 * step, 0.0, ticks)
