@@ -9,6 +9,7 @@ The step is clipped so that the simulated time lands exactly on every history ti
 
 from __future__ import annotations
 
+import collections
 import math
 import sys
 import time as _time
@@ -27,11 +28,20 @@ class Progress:
     steps: int  # steps taken by the simulation so far
     wall_clock_s: float  # since run_case started [s]
     particle_steps_per_second: float | None  # after the first step; None until measurable
-    eta_s: float | None  # wall-clock time still needed [s], from the rate after the first step
+    eta_s: float | None  # wall-clock time still needed [s] (see _Meter), None until measurable
+
+
+ETA_WINDOW_S = 30.0  # [s] of wall clock the ETA's pace is measured over
+ETA_SAMPLE_S = 0.5  # [s] of wall clock between the samples of that window
 
 
 class _Meter:
-    """Wall-clock accounting of a run; the first step (kernel compilation) is left out of the rates."""
+    """Wall-clock accounting of a run; the first step (kernel compilation) is left out of the rates.
+
+    The ETA is the simulated time still to go at the pace of the last ETA_WINDOW_S of
+    wall clock (simulated seconds per wall-clock second, frame writing included), so it
+    follows a change of load on the machine or of the time step within half a minute;
+    rendering after the run is not in it."""
 
     def __init__(self, end_time: float, progress):
         self.end_time = end_time
@@ -39,12 +49,19 @@ class _Meter:
         self.start = _time.perf_counter()
         self.first = None  # (wall clock [s], simulated time [s]) after the first step
         self.particle_steps = 0
+        self.samples = collections.deque()  # (wall clock [s], simulated time [s]), oldest first
 
     def after_step(self, sim) -> None:
+        now = _time.perf_counter()
         if self.first is None:
-            self.first = (_time.perf_counter(), sim.time)
+            self.first = (now, sim.time)
+            self.samples.append(self.first)
         else:
             self.particle_steps += sim.n_particles
+            if now - self.samples[-1][0] >= ETA_SAMPLE_S:
+                self.samples.append((now, sim.time))
+                while len(self.samples) > 2 and now - self.samples[1][0] >= ETA_WINDOW_S:
+                    self.samples.popleft()
         if self.progress is not None:
             self.progress(self.report(sim))
 
@@ -52,10 +69,10 @@ class _Meter:
         now = _time.perf_counter()
         rate = eta = None
         if self.first is not None and now > self.first[0]:
-            wall = now - self.first[0]
-            rate = self.particle_steps / wall if self.particle_steps else None
-            if sim.time > self.first[1]:
-                eta = max(0.0, self.end_time - sim.time) * wall / (sim.time - self.first[1])
+            rate = self.particle_steps / (now - self.first[0]) if self.particle_steps else None
+            wall0, sim0 = self.samples[0]
+            if sim.time > sim0:
+                eta = max(0.0, self.end_time - sim.time) * (now - wall0) / (sim.time - sim0)
         return Progress(sim.time, self.end_time, sim.steps, now - self.start, rate, eta)
 
 

@@ -171,3 +171,25 @@ def test_gui_without_a_display_exits_2(case_file, monkeypatch, capsys):
     err = capsys.readouterr().err.strip()
     assert err == ("taichi-sph: error: --gui needs a display (DISPLAY is not set); run without --gui, "
                    "or under xvfb-run")
+
+
+def test_eta_follows_the_pace_of_the_last_half_minute(monkeypatch):
+    """A run at 0.01 simulated s per wall-clock s that slows to half that pace (another job
+    takes the cores): the ETA is the remaining time at the new pace once the window has
+    passed, not the run's average (which would promise 2/3 of it)."""
+    from taichi_sph import runner
+
+    clock = {"t": 100.0}
+    monkeypatch.setattr(runner._time, "perf_counter", lambda: clock["t"])
+    sim = type("S", (), {"time": 0.0, "steps": 0, "n_particles": 1000})()
+    meter = runner._Meter(end_time=10.0, progress=None)
+    for pace, seconds in ((0.01, 120), (0.005, 60)):
+        for _ in range(int(seconds / 0.1)):
+            clock["t"] += 0.1
+            sim.time += pace * 0.1
+            sim.steps += 1
+            meter.after_step(sim)
+    eta = meter.report(sim).eta_s
+    exact = (10.0 - sim.time) / 0.005
+    assert eta == pytest.approx(exact, rel=0.02), (eta, exact)
+    assert meter.report(sim).particle_steps_per_second == pytest.approx(1000 * 1799 / 179.9, rel=1e-6)
