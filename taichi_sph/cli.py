@@ -4,7 +4,7 @@
                              [--end-time T] [--set section.key=value]... [--quiet]
                              [--render [FILE|DIR]] [--gui [FIELD]]
     taichi-sph info CASE.toml [--arch ...] [--precision ...] [--set section.key=value]...
-    taichi-sph validate RUN_DIR
+    taichi-sph validate RUN_DIR           # checks with PASS/FAIL: exit 0 all passed, 1 one failed
     taichi-sph render RUN_DIR [--field F] [--out FILE|DIR] [--fps N] [--size WxH] [--camera C]
                               [--clim LO,HI] [--frame N] [--walls-field pressure|shear] [--quiet]
     taichi-sph schema
@@ -69,7 +69,9 @@ def _parser() -> argparse.ArgumentParser:
     case_args(info)
     info.set_defaults(func=_cmd_info)
 
-    validate = sub.add_parser("validate", help="compare a finished validation run with its reference data")
+    validate = sub.add_parser("validate", help="compare a finished validation run with its reference data: each "
+                                               "check's criterion and PASS or FAIL; exit status 0 when all passed, "
+                                               "1 when one failed, 2 for a run that cannot be compared")
     validate.add_argument("run_dir", metavar="RUN_DIR", help="output directory of a run")
     validate.set_defaults(func=_cmd_validate)
 

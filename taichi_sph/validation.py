@@ -6,8 +6,13 @@
     python -m taichi_sph.validation runs/turbulent_channel_2d
     python -m taichi_sph.validation runs/heated_plate_2d       (also heated_channel_2d)
 
-reads a finished run directory (frames, probes.csv, walls.csv, summary.json) and prints
-how far the run is from the reference.  The same functions serve the tests.
+reads a finished run directory (frames, probes.csv, walls.csv, summary.json), prints how
+far the run is from the reference and, per check, its criterion and PASS or FAIL (or "info"
+for a number that is no criterion), then "N of M checks passed".  Exit status 0 when every
+check passed, 1 when one failed, 2 for input that cannot be compared (not a run directory,
+a run that stopped before its end time, a case without reference data, missing files).
+The criteria are the constants below, the tolerances of the tests of the same comparison
+(which import them); the same functions serve the tests.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from __future__ import annotations
 import csv
 import json
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +33,29 @@ SPEED_RANGE = (1.5, 3.0)  # T range of the front-speed comparison
 SETTLED_FRACTION = 2.0 / 3.0  # the hydrostatic tank and the channel: compared over the last third of the run
 SERIES_TOL = 1e-5  # the start-up series formulas against the values of their CSV files
 FRAME_TIME_TOL = 1e-6  # relative: a frame at a reference time t* (frames land on their times)
+
+# --- the criteria of `taichi-sph validate` ---------------------------------------------------
+# Each is the tolerance of the test that makes the same comparison, defined here once; those
+# tests import it.  A check passes when the measured value is within its criterion (<=).
+FRONT_TOL = 0.05  # tests/test_dam_break.py (also test_dam_break_3d.py): Z(T) after the best shift, max rel. error
+FRONT_SPEED_TOL = 0.10  # same tests: front speed dZ/dT against the experiment's, relative
+LOAD_TOL = 0.02  # tests/test_hydrostatic.py test_floor_carries_the_weight: vertical tank load / fluid weight
+PRESSURE_TOL = 0.02  # tests/test_hydrostatic.py test_pressure_profile: p - rho g (H - z), in units of rho g H,
+PRESSURE_TOP_S0 = 3.0  # ... from the floor up to this many element sizes s0 below the surface H,
+PLAIN_MODEL_FROM = 0.2  # ... and with wall_pressure_correction off only from z = 0.2 H up (the known excess below)
+REST_SPEED_TOL = 0.03  # tests/test_hydrostatic.py test_column_has_settled: fastest element / sqrt(g H), averaged
+REST_FROM_FRACTION = 2.5 / 3.0  # ... over t > 2.5 s of the 3 s run
+STARTUP_TOL = 0.03  # tests/test_startup_flows.py: centreline, profiles and each plate's force, of u_max or v0
+STARTUP_FORCE_TOL = 0.01  # tests/test_startup_flows.py: Poiseuille, both plates together against the body force
+PROFILE_TIMES = (0.02, 0.1, 0.2, 1.0)  # tests/test_startup_flows.py: t* of the profiles compared element by element
+STEADY_T_STAR = 1.0  # tests/test_startup_flows.py: t* of the steady state (the shipped cases' end)
+FORCE_WINDOW = (0.95, 1.0)  # tests/test_startup_flows.py: t* over which the steady plate forces are averaged
+CHANNEL_TOL = 0.03  # tests/test_turbulent_channel.py: momentum balance, u_tau against the force and sqrt(g delta)
+RE_TAU_RANGE = (200.0, 500.0)  # tests/test_turbulent_channel.py test_first_layer_in_the_log_layer
+HEAT_IN_OUT_TOL = 0.02  # tests/test_thermal.py, heated plate: heat in = heat out
+FOURIER_TOL = 0.03  # tests/test_thermal.py, heated plate: heat rates against Fourier's k dT / L
+LINEAR_PROFILE_TOL = 0.02  # tests/test_thermal.py, heated plate: temperatures against the linear profile, of dT
+ENERGY_BALANCE_TOL = 1e-3  # tests/test_thermal.py, heated channel: rise of sum m c_p T against the heat in
 
 
 def load_martin_moyce(path) -> tuple[np.ndarray, np.ndarray]:
@@ -79,20 +108,30 @@ def _frame_data(run_dir: Path, *names):
         yield float(ds.get("timestep")), np.asarray(mesh.points), {n: np.asarray(mesh.point_data[n]) for n in names}
 
 
-def compare_dam_break(run_dir: Path, width: float, gravity: float, data: Path) -> dict:
+def dam_break_front(run_dir, width: float, gravity: float) -> tuple[np.ndarray, np.ndarray]:
+    """(T, Z) of every frame: T = t sqrt(2 g / a), Z = largest x / a (a = width [m], the
+    column starts at x = 0, gravity [m/s2])."""
     t, z = [], []
-    for time, pts, _ in _frame_data(run_dir):
+    for time, pts, _ in _frame_data(Path(run_dir)):
         if len(pts):
             t.append(time * np.sqrt(2 * gravity / width))
             z.append(pts[:, 0].max() / width)
-    if not t or t[-1] < FIT_RANGE[1]:
+    return np.array(t), np.array(z)
+
+
+def compare_dam_break(run_dir: Path, width: float, gravity: float, data: Path) -> dict:
+    t, z = dam_break_front(run_dir, width, gravity)
+    if not len(t) or t[-1] < FIT_RANGE[1]:
         raise ValueError(f"{run_dir}: the frames end before T = {FIT_RANGE[1]:g}: run the case to its end time")
-    return front_fit(np.array(t), np.array(z), load_martin_moyce(data))
+    return front_fit(t, z, load_martin_moyce(data))
 
 
-def compare_hydrostatic(run_dir: Path, density: float, gravity: float, depth: float, settle: float) -> dict:
+def compare_hydrostatic(run_dir: Path, density: float, gravity: float, depth: float, settle: float,
+                        rest_from: float | None = None) -> dict:
     """Mean probe pressures after `settle` [s] against rho g (H - z) (density [kg/m3],
-    gravity [m/s2], depth H [m]), and the vertical load on the first wall (the tank)."""
+    gravity [m/s2], depth H [m]), and the vertical load on the first wall (the tank).  With
+    `rest_from` [s]: also the fastest element's speed of each frame after it, averaged, over
+    sqrt(g H) (``rest_speed``)."""
     from .config import load
 
     case = load(run_dir / "case.toml")
@@ -114,6 +153,13 @@ def compare_hydrostatic(run_dir: Path, density: float, gravity: float, depth: fl
     wall = case.walls[0].name
     load_y = -float(np.mean([float(r[f"{wall}.fy"]) for r in wrows]))
     out["floor_load_over_weight"] = load_y / weight
+    if rest_from is not None:
+        speeds = [float(np.linalg.norm(f["velocity"], axis=1).max())
+                  for t, pts, f in _frame_data(Path(run_dir), "velocity") if t > rest_from and len(pts)]
+        if not speeds:
+            raise ValueError(f"{run_dir}: no frame after t = {rest_from:g} s: run the case to its end time")
+        out["rest_speed"] = float(np.mean(speeds)) / np.sqrt(gravity * depth)
+        out["rest_frames"] = len(speeds)
     return out
 
 
@@ -228,8 +274,26 @@ def compare_startup(run_dir, kind: str, data=None) -> dict:
         listed = ", ".join(f"{r['t_star']:g}" for r in hist)
         raise ValueError(f"{run_dir}: no frame at a time of startup_centreline_history.csv (t* = {listed})")
     t_last, eta, u = frames[-1]
-    return {"kind": kind, "scale": scale, "gap": gap, "series_check": check, "times": times,
-            "steady_t_star": t_last, "steady": profile_error(t_last, eta, u)}
+    out = {"kind": kind, "scale": scale, "gap": gap, "series_check": check, "times": times,
+           "steady_t_star": t_last, "steady": profile_error(t_last, eta, u), "forces": None}
+    # the steady plate forces along the flow: the mean of the walls.csv rows in FORCE_WINDOW,
+    # when the run got there
+    rows = _read_rows(run_dir / "walls.csv")
+    if rows and nu * rows[-1]["time"] / gap ** 2 >= STEADY_T_STAR * (1 - FRAME_TIME_TOL):
+        lo, hi = FORCE_WINDOW[0] * (1 - FRAME_TIME_TOL), FORCE_WINDOW[1] * (1 + FRAME_TIME_TOL)
+        window = [r for r in rows if lo <= nu * r["time"] / gap ** 2 <= hi]
+        axes = "xyz"[: len(n)]
+        along_wall = {w.name: float(np.mean([np.dot([r[f"{w.name}.f{a}"] for a in axes], along) for r in window]))
+                      for w in case.walls}
+        summary = json.loads((run_dir / "summary.json").read_text())
+        mass = summary["particles_final"] * case.fluid.density * s0 ** case.case.dimension
+        length = float(np.dot(np.abs(along), np.subtract(case.domain.max, case.domain.min)))
+        out["forces"] = {"window": FORCE_WINDOW, "rows": len(window), "along": along_wall,
+                         "resting": next(w.name for w in case.walls if w.motion is None),
+                         "sliding": sliding.name if sliding is not None else None,
+                         "body": mass * float(np.linalg.norm(case.fluid.gravity)),
+                         "shear_exact": case.fluid.viscosity * scale / gap * length}
+    return out
 
 
 # --- turbulent channel -----------------------------------------------------------------------
@@ -345,84 +409,289 @@ def compare_heat_balance(run_dir) -> dict:
             "rise_over_heat": rise / total if total else float("nan")}
 
 
+# --- the verdicts of `taichi-sph validate` ----------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Check:
+    """One comparison: what is compared, the measured value (``value``, and as printed),
+    the criterion as printed and the verdict: ``passed`` True or False, or None for a number
+    that is informative only (``note`` says why it is no criterion)."""
+
+    name: str
+    value: float
+    measured: str
+    criterion: str
+    passed: bool | None
+    note: str = ""
+
+    @property
+    def verdict(self) -> str:
+        return "info" if self.passed is None else ("PASS" if self.passed else "FAIL")
+
+
+def _pct(x: float, signed: bool = False) -> str:
+    return f"{100 * x:+.3g} %" if signed else f"{100 * x:.3g} %"
+
+
+def max_error(name: str, error: float, tol: float) -> Check:
+    """A largest error (>= 0, relative or in units of a scale): passes when <= tol."""
+    return Check(name, float(error), _pct(error), f"<= {100 * tol:g} %", bool(error <= tol))
+
+
+def ratio(name: str, value: float, tol: float) -> Check:
+    """A ratio that should be 1: passes when |value - 1| <= tol; printed as value - 1."""
+    dev = float(value) - 1.0
+    return Check(name, dev, _pct(dev, signed=True), f"within +-{100 * tol:g} %", bool(abs(dev) <= tol))
+
+
+def info(name: str, value: float, measured: str, note: str) -> Check:
+    return Check(name, float(value), measured, "-", None, note)
+
+
+@dataclass
+class Report:
+    """What `taichi-sph validate` prints about one run: a title, lines of numbers and the checks."""
+
+    case: str
+    title: str
+    lines: list = field(default_factory=list)
+    checks: list = field(default_factory=list)
+    result: dict = field(default_factory=dict)  # the compare_* function's numbers
+
+    @property
+    def graded(self) -> list:
+        return [c for c in self.checks if c.passed is not None]
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.graded)
+
+    def text(self) -> str:
+        out = [self.title, *self.lines]
+        if self.checks:
+            w = max(len(c.name) for c in self.checks)
+            m = max(len(c.measured) for c in self.checks)
+            k = max(len(c.criterion) for c in self.checks)
+            out.append("checks:")
+            for c in self.checks:
+                verdict = f"info: {c.note}" if c.passed is None else c.verdict
+                out.append(f"  {c.name:<{w}}  {c.measured:>{m}}   {c.criterion:<{k}}   {verdict}")
+        n_pass = sum(bool(c.passed) for c in self.graded)
+        out.append(f"{n_pass} of {len(self.graded)} checks passed")
+        return "\n".join(out)
+
+
+def _dam_break(run_dir: Path, case, data: Path) -> Report:
+    block = case.fluid_blocks[0]
+    width, gravity = block.max[0] - block.min[0], float(np.linalg.norm(case.fluid.gravity))
+    r = compare_dam_break(run_dir, width, gravity, data / "martin_moyce_1952_surge_front_n2_2.csv")
+    rep = Report(case.case.name, f"Martin & Moyce (1952), n^2 = 2: surge front Z = x/a against T = t sqrt(2 g/a), "
+                                 f"a = {width:g} m, {FIT_RANGE[0]:g} < T < {FIT_RANGE[1]:g}:", result=r)
+    rep.lines = [f"  unshifted: max {_pct(r['unshifted_max_rel_error'])}, mean {_pct(r['unshifted_mean_rel_error'])}",
+                 f"  best shift dT = {r['shift']:.3f} (searched 0 .. {MAX_SHIFT:g}): max {_pct(r['max_rel_error'])}",
+                 f"  front speed dZ/dT ({SPEED_RANGE[0]:g} < T < {SPEED_RANGE[1]:g}): {r['speed_sim']:.3f} vs "
+                 f"{r['speed_exp']:.3f} ({_pct(r['speed_rel_error'])})"]
+    rep.checks = [
+        info("front Z(T) unshifted, max error", r["unshifted_max_rel_error"], _pct(r["unshifted_max_rel_error"]),
+             "the experiment's gate took time to open; compared after the shift"),
+        info("time shift dT (gate-opening delay)", r["shift"], f"{r['shift']:.3f}",
+             f"the best fit in 0 .. {MAX_SHIFT:g}"),
+        max_error(f"front Z(T) shifted by dT, max error", r["max_rel_error"], FRONT_TOL),
+        max_error("front speed dZ/dT vs experiment", r["speed_rel_error"], FRONT_SPEED_TOL),
+    ]
+    return rep
+
+
+def _hydrostatic(run_dir: Path, case, data: Path) -> Report:
+    block = case.fluid_blocks[0]
+    gravity = float(np.linalg.norm(case.fluid.gravity))
+    depth = block.max[1] - block.min[1]
+    end = case.case.end_time
+    settle, rest_from = SETTLED_FRACTION * end, REST_FROM_FRACTION * end
+    r = compare_hydrostatic(run_dir, case.fluid.density, gravity, depth, settle, rest_from)
+    corrected = case.method.wall_pressure_correction
+    rep = Report(case.case.name, f"Hydrostatic tank, H = {depth:g} m, wall pressure correction "
+                                 f"{'on' if corrected else 'off'}, means over t > {settle:g} s:", result=r)
+    top = depth - PRESSURE_TOP_S0 * case.method.element_size
+    for name, p in r["probes"].items():
+        rep.lines.append(f"  {name:<16} z = {p['z']:.3f} m  p = {p['p']:9.1f} Pa  exact {p['exact']:9.1f} Pa  "
+                         f"({_pct(p['error_of_rho_g_H'], True)} of rho g H)")
+        label = f"p - rho g (H - z) at z = {p['z']:.3f} m, of rho g H"
+        err = p["error_of_rho_g_H"]
+        if p["z"] > top:
+            rep.checks.append(info(label, err, _pct(err, True), f"within {PRESSURE_TOP_S0:g} s0 of the surface"))
+        elif not corrected and p["z"] < PLAIN_MODEL_FROM * depth:
+            rep.checks.append(info(label, err, _pct(err, True), "plain wall model: the known near-wall excess"))
+        else:
+            dev = float(err)
+            rep.checks.append(Check(label, dev, _pct(dev, True), f"within +-{100 * PRESSURE_TOL:g} %",
+                                    bool(abs(dev) <= PRESSURE_TOL)))
+    rep.checks.append(ratio("vertical tank load vs fluid weight", r["floor_load_over_weight"], LOAD_TOL))
+    rep.checks.append(max_error(f"fastest element at rest (t > {rest_from:g} s), of sqrt(g H)", r["rest_speed"],
+                                REST_SPEED_TOL))
+    return rep
+
+
+def _startup(run_dir: Path, case, data: Path) -> Report:
+    kind = "poiseuille" if case.case.name.startswith("poiseuille") else "couette"
+    r = compare_startup(run_dir, kind, data)
+    unit = "u_max" if kind == "poiseuille" else "v0"
+    title = "Poiseuille" if kind == "poiseuille" else "Couette"
+    rep = Report(case.case.name, f"Start-up {title} flow (Morris et al. 1997), {unit} = {r['scale']:.4g} m/s, "
+                                 f"L = {r['gap']:.4g} m, t* = nu t / L^2 (series formula vs CSV: "
+                                 f"{r['series_check']:.1g}):", result=r)
+    for p in r["times"]:
+        rep.lines.append(f"  t* = {p['t_star']:<6g} centreline u/{unit} = {p['centre']:.4f} vs {p['centre_exact']:.4f} "
+                         f"({_pct(p['centre_error'], True)} of {unit}), profile max error "
+                         f"{_pct(p['profile_error'])} of {unit}")
+    rep.lines.append(f"  steady profile (t* = {r['steady_t_star']:.4g}): max error {_pct(r['steady'])} of {unit}")
+    worst = max(abs(p["centre_error"]) for p in r["times"])
+    rep.checks.append(max_error(f"centreline vs series, worst of {len(r['times'])} times, of {unit}", worst,
+                                STARTUP_TOL))
+    for p in r["times"]:
+        if any(abs(p["t_star"] - ts) <= FRAME_TIME_TOL * ts for ts in PROFILE_TIMES):
+            rep.checks.append(max_error(f"profile at t* = {p['t_star']:g}, max error of {unit}", p["profile_error"],
+                                        STARTUP_TOL))
+    f = r["forces"]
+    if f is None:
+        rep.checks.append(info("steady plate forces", float("nan"), "-",
+                               f"the run ends at t* = {r['steady_t_star']:.3g}, before the steady state "
+                               f"t* = {STEADY_T_STAR:g}"))
+    elif kind == "poiseuille":
+        body = f["body"]
+        rep.lines.append(f"  plate forces along the flow, mean over {f['window'][0]:g} <= t* <= {f['window'][1]:g} "
+                         f"({f['rows']} rows): " + ", ".join(f"{w} {v:.4g} N/m" for w, v in f["along"].items())
+                         + f"; body force {body:.4g} N/m")
+        rep.checks.append(ratio("both plates' force vs body force", sum(f["along"].values()) / body,
+                                STARTUP_FORCE_TOL))
+        for w, v in f["along"].items():
+            rep.checks.append(ratio(f"plate '{w}' force vs half the body force", v / (0.5 * body), STARTUP_TOL))
+    else:
+        exact = f["shear_exact"]
+        rep.lines.append(f"  plate forces along v0, mean over {f['window'][0]:g} <= t* <= {f['window'][1]:g} "
+                         f"({f['rows']} rows): " + ", ".join(f"{w} {v:.4g} N/m" for w, v in f["along"].items())
+                         + f"; mu v0 / L x length = {exact:.4g} N/m")
+        rest = f["resting"]
+        rep.checks.append(ratio(f"resting plate '{rest}' shear force vs mu v0/L", f["along"][rest] / exact, STARTUP_TOL))
+        rep.checks.append(ratio(f"sliding plate '{f['sliding']}' shear force vs -mu v0/L",
+                                -f["along"][f["sliding"]] / exact, STARTUP_TOL))
+    return rep
+
+
+def _channel(run_dir: Path, case, data: Path) -> Report:
+    r = compare_channel(run_dir)
+    rep = Report(case.case.name, f"Turbulent channel, means over {r['window'][0]:g} s <= t <= {r['window'][1]:g} s "
+                                 f"({r['samples']} history rows), g = {r['g']:g} m/s2, delta = {r['delta']:g} m:",
+                 result=r)
+    y_plus_v = min(w.viscous_sublayer_y_plus for w in case.walls)
+    rep.lines = [
+        f"  wall force (x, both walls) / body force = {r['force_over_body']:.4f} "
+        f"({_pct(r['force_over_body'] - 1, True)})",
+        f"  mean u_tau = {r['u_tau']:.5f} m/s vs sqrt(F/(2 rho L)) = {r['u_tau_from_force']:.5f} m/s "
+        f"({_pct(r['u_tau_over_force'] - 1, True)})",
+        f"  mean u_tau vs sqrt(g delta) = {r['u_tau_exact']:.5f} m/s ({_pct(r['u_tau_over_exact'] - 1, True)})",
+        f"  first-layer mean y+ = {r['y_plus']:.2f} (log layer above {y_plus_v:g})",
+        f"  Re_tau = u_tau delta / nu = {r['re_tau']:.1f}",
+    ]
+    rep.checks.append(ratio("walls' force along x vs body force", r["force_over_body"], CHANNEL_TOL))
+    for w, fx in r["wall_fx"].items():
+        rep.checks.append(ratio(f"wall '{w}' force vs half the body force", fx / (0.5 * r["body"]), CHANNEL_TOL))
+    rep.checks.append(ratio("mean u_tau vs sqrt(F / (2 rho L)) of the force", r["u_tau_over_force"], CHANNEL_TOL))
+    rep.checks.append(ratio("mean u_tau vs sqrt(g delta)", r["u_tau_over_exact"], CHANNEL_TOL))
+    rep.checks.append(Check("first-layer mean y+ (log layer)", r["y_plus"], f"{r['y_plus']:.2f}",
+                            f"> {y_plus_v:g}", bool(r["y_plus"] > y_plus_v)))
+    lo, hi = RE_TAU_RANGE
+    rep.checks.append(Check("Re_tau = u_tau delta / nu", r["re_tau"], f"{r['re_tau']:.1f}", f"{lo:g} .. {hi:g}",
+                            bool(lo <= r["re_tau"] <= hi)))
+    return rep
+
+
+def _heated_plate(run_dir: Path, case, data: Path) -> Report:
+    r = compare_heated_plate(run_dir)
+    rep = Report(case.case.name, f"Conduction between two plates at t = {r['time']:g} s:", result=r)
+    rep.lines = [f"  heat in {r['heat_in']:.5g} W/m, out {r['heat_out']:.5g} W/m (in/out {r['in_over_out']:.5f}); "
+                 f"Fourier k dT/L x length = {r['fourier']:.5g} W/m ({_pct(r['in_over_fourier'] - 1, True)})",
+                 f"  temperatures vs the linear profile: max deviation {_pct(r['profile_error'])} of dT"]
+    rep.checks = [ratio("heat in vs heat out", r["in_over_out"], HEAT_IN_OUT_TOL),
+                  ratio("heat in vs Fourier k dT / L", r["in_over_fourier"], FOURIER_TOL),
+                  ratio("heat out vs Fourier k dT / L", r["heat_out"] / r["fourier"], FOURIER_TOL),
+                  max_error("temperatures vs linear profile, of dT", r["profile_error"], LINEAR_PROFILE_TOL)]
+    return rep
+
+
+def _heat_balance(run_dir: Path, case, data: Path) -> Report:
+    r = compare_heat_balance(run_dir)
+    rep = Report(case.case.name, f"Energy balance over {r['window'][0]:g} s <= t <= {r['window'][1]:g} s:", result=r)
+    rep.lines = [f"  heat through {name}: {q:.6g} J/m" for name, q in r["heat"].items()]
+    rep.lines.append(f"  rise of sum m c_p T: {r['rise']:.6g} J/m = {r['rise_over_heat']:.5f} of the heat in "
+                     f"({_pct(r['rise_over_heat'] - 1, True)})")
+    rep.checks.append(ratio("rise of sum m c_p T vs heat in", r["rise_over_heat"], ENERGY_BALANCE_TOL))
+    for w in case.walls:
+        if not THERMAL_WALLS[w.thermal_boundary_type].heats:
+            q = r["heat"][w.name]
+            rep.checks.append(Check(f"heat through adiabatic wall '{w.name}'", q, f"{q:.3g} J/m", "= 0", q == 0.0))
+    return rep
+
+
+VALIDATION_CASES = {  # case name: its comparison (the shipped cases/NAME.toml)
+    "dam_break_2d": _dam_break,
+    "hydrostatic_tank_2d": _hydrostatic,
+    "poiseuille_2d": _startup,
+    "couette_2d": _startup,
+    "turbulent_channel_2d": _channel,
+    "heated_plate_2d": _heated_plate,
+    "heated_channel_2d": _heat_balance,
+}
+
+
+def evaluate(run_dir, data=None) -> Report:
+    """The checks of a finished run of a validation case (VALIDATION_CASES), chosen by the case
+    name in summary.json (a name that starts with one of them counts as that case).
+
+    Raises ValueError (or OSError for a missing or unreadable file) for input that cannot be
+    compared: no summary.json, a run that did not reach its end time, a case that is not a
+    validation case, or files missing from the run."""
+    from .config import load
+
+    run_dir = Path(run_dir)
+    data = Path(data) if data is not None else Path(__file__).resolve().parents[1] / "cases" / "data"
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{run_dir}: not a run directory (no summary.json)") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{run_dir / 'summary.json'}: not valid JSON ({exc})") from None
+    name = str(summary.get("case", ""))
+    matches = [c for c in VALIDATION_CASES if name.startswith(c)]
+    if not matches:
+        raise ValueError(f"{run_dir}: case {name!r} is not a validation case (no reference data); validation cases: "
+                         + ", ".join(VALIDATION_CASES))
+    stopped = summary.get("stopped")
+    if stopped != "end_time":
+        raise ValueError(f"{run_dir}: the run stopped early (stopped = {stopped!r}: {summary.get('message', '')}); "
+                         f"only a run that reached its end time can be validated")
+    case = load(run_dir / "case.toml")
+    return VALIDATION_CASES[max(matches, key=len)](run_dir, case, data)
+
+
 def main(argv=None) -> int:
+    """Print the checks of a run directory; 0 when all passed, 1 when any failed, 2 for input
+    that cannot be compared (one line on stderr)."""
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
         print(__doc__.strip())
         return 2
-    run_dir = Path(argv[0])
-    summary = json.loads((run_dir / "summary.json").read_text())
     try:
-        return _report(run_dir, summary)
-    except ValueError as exc:
-        print(f"taichi-sph: error: {exc}", file=sys.stderr)
+        report = evaluate(argv[0])
+    except (ValueError, OSError, KeyError) as exc:
+        text = f"{exc.filename}: {exc.strerror}" if isinstance(exc, OSError) and exc.filename else str(exc)
+        if isinstance(exc, KeyError):
+            text = f"{argv[0]}: a file of the run lacks the column or key {exc}"
+        print(f"taichi-sph: error: {text}", file=sys.stderr)
         return 2
-
-
-def _report(run_dir: Path, summary: dict) -> int:
-    from .config import load
-
-    root = Path(__file__).resolve().parents[1]
-    case = load(run_dir / "case.toml")
-    block = case.fluid_blocks[0]
-    gravity = float(np.linalg.norm(case.fluid.gravity))
-    if summary["case"].startswith("dam_break_2d"):
-        width = block.max[0] - block.min[0]
-        r = compare_dam_break(run_dir, width, gravity, root / "cases" / "data" / "martin_moyce_1952_surge_front_n2_2.csv")
-        print(f"Martin & Moyce (1952), n^2 = 2, surge front Z(T) for {FIT_RANGE[0]} < T < {FIT_RANGE[1]}:")
-        print(f"  unshifted: max {100 * r['unshifted_max_rel_error']:.1f} %, mean {100 * r['unshifted_mean_rel_error']:.1f} %")
-        print(f"  best shift dT = {r['shift']:.3f}: max {100 * r['max_rel_error']:.1f} %")
-        print(f"  front speed dZ/dT ({SPEED_RANGE[0]} < T < {SPEED_RANGE[1]}): {r['speed_sim']:.3f} vs "
-              f"{r['speed_exp']:.3f} ({100 * r['speed_rel_error']:.1f} %)")
-    elif summary["case"].startswith("hydrostatic_tank_2d"):
-        settle = SETTLED_FRACTION * case.case.end_time
-        r = compare_hydrostatic(run_dir, case.fluid.density, gravity, block.max[1] - block.min[1], settle)
-        print(f"Hydrostatic tank, means over t > {settle:g} s:")
-        for name, p in r["probes"].items():
-            print(f"  {name:<16} z = {p['z']:.3f} m  p = {p['p']:9.1f} Pa  exact {p['exact']:9.1f} Pa  "
-                  f"({100 * p['error_of_rho_g_H']:+.2f} % of rho g H)")
-        print(f"  vertical tank load / fluid weight = {r['floor_load_over_weight']:.4f}")
-    elif summary["case"].startswith(("poiseuille_2d", "couette_2d")):
-        kind = "poiseuille" if summary["case"].startswith("poiseuille_2d") else "couette"
-        r = compare_startup(run_dir, kind, root / "cases" / "data")
-        unit = "u_max" if kind == "poiseuille" else "v0"
-        title = "Poiseuille" if kind == "poiseuille" else "Couette"
-        print(f"Start-up {title} flow (Morris et al. 1997), {unit} = {r['scale']:.4g} m/s, L = {r['gap']:.4g} m, "
-              f"t* = nu t / L^2 (series formula vs CSV: {r['series_check']:.1g}):")
-        for p in r["times"]:
-            print(f"  t* = {p['t_star']:<6g} centreline u/{unit} = {p['centre']:.4f} vs {p['centre_exact']:.4f} "
-                  f"({100 * p['centre_error']:+.2f} % of {unit}), profile max error {100 * p['profile_error']:.2f} % "
-                  f"of {unit}")
-        print(f"  steady profile (t* = {r['steady_t_star']:.4g}): max error {100 * r['steady']:.2f} % of {unit}")
-    elif summary["case"].startswith("turbulent_channel_2d"):
-        r = compare_channel(run_dir)
-        print(f"Turbulent channel, means over {r['window'][0]:g} s <= t <= {r['window'][1]:g} s "
-              f"({r['samples']} history rows), g = {r['g']:g} m/s2, delta = {r['delta']:g} m:")
-        print(f"  wall force (x, both walls) / body force = {r['force_over_body']:.4f} "
-              f"({100 * (r['force_over_body'] - 1):+.2f} %)")
-        print(f"  mean u_tau = {r['u_tau']:.5f} m/s vs sqrt(F/(2 rho L)) = {r['u_tau_from_force']:.5f} m/s "
-              f"({100 * (r['u_tau_over_force'] - 1):+.2f} %)")
-        print(f"  mean u_tau vs sqrt(g delta) = {r['u_tau_exact']:.5f} m/s "
-              f"({100 * (r['u_tau_over_exact'] - 1):+.2f} %)")
-        print(f"  first-layer mean y+ = {r['y_plus']:.2f} (log layer above 11.225)")
-        print(f"  Re_tau = u_tau delta / nu = {r['re_tau']:.1f}")
-    elif summary["case"].startswith("heated_plate_2d"):
-        r = compare_heated_plate(run_dir)
-        print(f"Conduction between two plates at t = {r['time']:g} s:")
-        print(f"  heat in {r['heat_in']:.5g} W/m, out {r['heat_out']:.5g} W/m (in/out {r['in_over_out']:.5f}); "
-              f"Fourier k dT/L x length = {r['fourier']:.5g} W/m ({100 * (r['in_over_fourier'] - 1):+.2f} %)")
-        print(f"  temperatures vs the linear profile: max deviation {100 * r['profile_error']:.2f} % of dT")
-    elif summary["case"].startswith("heated_channel_2d"):
-        r = compare_heat_balance(run_dir)
-        print(f"Energy balance over {r['window'][0]:g} s <= t <= {r['window'][1]:g} s:")
-        for name, q in r["heat"].items():
-            print(f"  heat through {name}: {q:.6g} J/m")
-        print(f"  rise of sum m c_p T: {r['rise']:.6g} J/m = {r['rise_over_heat']:.5f} of the heat in "
-              f"({100 * (r['rise_over_heat'] - 1):+.2f} %)")
-    else:
-        print(f"no reference data for case {summary['case']!r}")
-        return 2
-    return 0
+    print(report.text())
+    return 0 if report.passed else 1
 
 
 if __name__ == "__main__":

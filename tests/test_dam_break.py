@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from taichi_sph import Simulation
-from taichi_sph.validation import front_fit, load_martin_moyce
+from taichi_sph.validation import FRONT_SPEED_TOL, FRONT_TOL, front_fit, load_martin_moyce
 
 pytestmark = pytest.mark.validation  # the 2D dam break to T = 3.2: 49 s (baseline)
 
@@ -37,8 +37,8 @@ def front():
 def test_front_tracks_martin_moyce(front):
     exp = load_martin_moyce(ROOT / "cases" / "data" / "martin_moyce_1952_surge_front_n2_2.csv")
     fit = front_fit(T_SAMPLES, front["Z"], exp)  # searches shifts 0..0.3 only
-    assert fit["max_rel_error"] < 0.05, fit
-    assert fit["speed_rel_error"] < 0.10, fit
+    assert fit["max_rel_error"] < FRONT_TOL, fit  # 5 %
+    assert fit["speed_rel_error"] < FRONT_SPEED_TOL, fit  # 10 %
 
 
 def test_no_element_passes_a_wall(front):

@@ -14,6 +14,7 @@ import pytest
 
 from taichi_sph import Simulation
 from taichi_sph.config import load
+from taichi_sph.validation import LOAD_TOL, PLAIN_MODEL_FROM, PRESSURE_TOL, PRESSURE_TOP_S0, REST_SPEED_TOL
 
 pytestmark = pytest.mark.validation  # two 3 s settling runs: 76 + 78 s (baseline)
 
@@ -50,7 +51,7 @@ def settled(request):
 
 def test_floor_carries_the_weight(settled):
     """Vertical load on the tank equals the fluid weight within 2 %."""
-    assert settled["load"] == pytest.approx(settled["weight"], rel=0.02)
+    assert settled["load"] == pytest.approx(settled["weight"], rel=LOAD_TOL)  # 2 %
 
 
 def test_pressure_profile(settled):
@@ -60,13 +61,14 @@ def test_pressure_profile(settled):
     p = settled["p"]
     exact = RHO * G * (H - Z)
     err = (p - exact) / (RHO * G * H)
-    below_top = Z <= H - 3 * 0.02
+    below_top = Z <= H - PRESSURE_TOP_S0 * 0.02  # 3 s0
     if settled["corrected"]:
         band = below_top
     else:
-        band = below_top & (Z >= 0.2)
-        assert err[Z < 0.2].max() > 0.02, dict(zip(Z, np.round(err, 4)))  # the excess the correction removes
-    assert np.all(np.abs(err[band]) < 0.02), dict(zip(Z[band], np.round(err[band], 4)))
+        band = below_top & (Z >= PLAIN_MODEL_FROM * H)  # 0.2 m
+        # the excess the correction removes
+        assert err[Z < PLAIN_MODEL_FROM * H].max() > PRESSURE_TOL, dict(zip(Z, np.round(err, 4)))
+    assert np.all(np.abs(err[band]) < PRESSURE_TOL), dict(zip(Z[band], np.round(err[band], 4)))  # 2 %
 
 
 def test_column_has_settled(settled):
@@ -75,7 +77,7 @@ def test_column_has_settled(settled):
     over ten instants, and 3.2 % at t = 3 s in one run), below 3 % of sqrt(g H).  Measured
     mean: 1.26 % (corrected), 2.58 % (plain).  Without the hydrostatic correction of the
     density diffusion the column keeps moving at ~26 %."""
-    assert settled["max_speed"] < 0.03 * np.sqrt(G * H)
+    assert settled["max_speed"] < REST_SPEED_TOL * np.sqrt(G * H)  # 3 %
 
 
 def test_no_element_below_the_floor(settled):

@@ -53,12 +53,12 @@ from taichi_sph.runner import run_case
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "cases" / "data"
-PROFILE_TIMES = (0.02, 0.1, 0.2, 1.0)  # t* of the series file compared element by element
-STEADY = 1.0  # t* of the steady profile
-FORCE_WINDOW = (0.95, 1.0)  # t* over which the steady wall forces are averaged
-TOL = 0.03  # of u_max / v0
-FORCE_TOL = 0.01  # Poiseuille: plates together against the body force
-SERIES_TOL = 1e-5  # the formula against the CSV values
+PROFILE_TIMES = validation.PROFILE_TIMES  # (0.02, 0.1, 0.2, 1): t* of the series file compared element by element
+STEADY = validation.STEADY_T_STAR  # 1: t* of the steady profile
+FORCE_WINDOW = validation.FORCE_WINDOW  # (0.95, 1): t* over which the steady wall forces are averaged
+TOL = validation.STARTUP_TOL  # 3 % of u_max / v0
+FORCE_TOL = validation.STARTUP_FORCE_TOL  # 1 %: Poiseuille, plates together against the body force
+SERIES_TOL = validation.SERIES_TOL  # 1e-5: the formula against the CSV values
 
 
 # --- the reference series ------------------------------------------------------------

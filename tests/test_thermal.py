@@ -48,6 +48,7 @@ import numpy as np
 import pytest
 
 from taichi_sph import Simulation
+from taichi_sph.validation import ENERGY_BALANCE_TOL, FOURIER_TOL, HEAT_IN_OUT_TOL, LINEAR_PROFILE_TOL
 from taichi_sph.walls import wall_laws as wl
 
 pytestmark = pytest.mark.validation  # five heat-transfer runs, 22-43 s each (baseline)
@@ -336,12 +337,12 @@ def test_heated_plate_reaches_the_fourier_profile(at_rest):
     y, temp = s["x"][r, 1] - PLATE_Y, s["T"][r]
     fit = np.polyfit(y, temp, 1)
     dT = T_HOT - T_COLD
-    assert np.max(np.abs(np.polyval(fit, y) - temp)) < 0.02 * dT
+    assert np.max(np.abs(np.polyval(fit, y) - temp)) < LINEAR_PROFILE_TOL * dT  # 2 %
     assert fit[0] == pytest.approx(-dT / GAP, rel=0.03)
-    assert q_in == pytest.approx(q_out, rel=0.02)
+    assert q_in == pytest.approx(q_out, rel=HEAT_IN_OUT_TOL)  # 2 %
     fourier = K_W * dT / GAP * WIDTH
-    assert q_in == pytest.approx(fourier, rel=0.03)
-    assert q_out == pytest.approx(fourier, rel=0.03)
+    assert q_in == pytest.approx(fourier, rel=FOURIER_TOL)  # 3 %
+    assert q_out == pytest.approx(fourier, rel=FOURIER_TOL)
 
 
 def test_adiabatic_walls_conserve_thermal_energy(at_rest):
@@ -395,7 +396,7 @@ def test_heated_channel_energy_balance(channel):
     heat_in = np.trapezoid(channel["bottom"], channel["t"])
     rise = channel["e1"] - channel["e0"]
     assert heat_in > 0.0
-    assert rise == pytest.approx(heat_in, rel=1e-3)
+    assert rise == pytest.approx(heat_in, rel=ENERGY_BALANCE_TOL)  # 1e-3
     assert np.all(channel["top"] == 0.0)
     assert channel["T"].max() > 300.5 and channel["T"].min() >= 300.0 - 1e-3
 
@@ -423,9 +424,9 @@ def test_heated_plate_case_validates(tmp_path):
     sim = Simulation(load(ROOT / "cases/heated_plate_2d.toml", overrides), arch="cpu")
     assert run_case(sim, tmp_path)["stopped"] == "end_time"
     r = compare_heated_plate(tmp_path)
-    assert r["in_over_out"] == pytest.approx(1.0, rel=0.02)
-    assert r["in_over_fourier"] == pytest.approx(1.0, rel=0.03)
-    assert r["profile_error"] < 0.02
+    assert r["in_over_out"] == pytest.approx(1.0, rel=HEAT_IN_OUT_TOL)  # 2 %
+    assert r["in_over_fourier"] == pytest.approx(1.0, rel=FOURIER_TOL)  # 3 %
+    assert r["profile_error"] < LINEAR_PROFILE_TOL  # 2 %
     assert main([str(tmp_path)]) == 0
 
 
@@ -442,5 +443,5 @@ def test_heated_channel_case_validates(tmp_path):
     assert run_case(sim, tmp_path)["stopped"] == "end_time"
     r = compare_heat_balance(tmp_path)
     assert r["heat"]["top"] == 0.0 and r["heat"]["bottom"] > 0.0
-    assert r["rise_over_heat"] == pytest.approx(1.0, rel=1e-3)
+    assert r["rise_over_heat"] == pytest.approx(1.0, rel=ENERGY_BALANCE_TOL)  # 1e-3
     assert main([str(tmp_path)]) == 0

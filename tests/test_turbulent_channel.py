@@ -63,7 +63,7 @@ CASE = ROOT / "cases" / "turbulent_channel_2d.toml"
 START_SPEED = 0.435  # m/s: the settled bulk mean (measured), a uniform plug
 T_END = 3.0  # s
 WINDOW = (2.0, T_END)  # s: the settled part, averaged over every step
-TOL = 0.03
+TOL = validation.CHANNEL_TOL  # 3 %
 LAW_TOL = 1e-4  # the log law on each element (Python, f64)
 REPORT_TOL = 1e-3  # wall_shear's means against the Python law on the same elements
 WALLS = ("bottom", "top")
@@ -149,7 +149,7 @@ def test_first_layer_in_the_log_layer(channel):
     assert np.all(channel["y_plus"] > wl.Y_PLUS_VISCOUS)
     nu = channel["mu"] / channel["rho"]
     re_tau = channel["u_tau"].mean() * channel["delta"] / nu
-    assert 200.0 < re_tau < 500.0
+    assert validation.RE_TAU_RANGE[0] < re_tau < validation.RE_TAU_RANGE[1]  # 200 .. 500
 
 
 @pytest.mark.parametrize("wall", WALLS)
@@ -184,7 +184,7 @@ def test_validation_report(channel, capsys):
     assert abs(r["u_tau"] / channel["u_tau"].mean() - 1.0) < 0.01
     assert abs(r["y_plus"] / channel["y_plus"].mean() - 1.0) < 0.01
     assert abs(r["u_tau_over_force"] - 1.0) < TOL and abs(r["u_tau_over_exact"] - 1.0) < TOL
-    assert 200.0 < r["re_tau"] < 500.0
+    assert validation.RE_TAU_RANGE[0] < r["re_tau"] < validation.RE_TAU_RANGE[1]
     capsys.readouterr()
     assert validation.main([str(channel["run_dir"])]) == 0
     text = capsys.readouterr().out
