@@ -218,6 +218,9 @@ def compare_startup(run_dir, kind: str, data=None) -> dict:
     the element row(s) nearest eta = 0.5) minus the history value, and the largest error of
     any element against the series at its own eta; ``steady`` is that profile error of the
     last frame (the shipped cases end at t* = 1).  All errors are in units of the scale.
+    ``forces``: when walls.csv reaches t* = STEADY_T_STAR, each wall's force along the flow
+    [N/m] averaged over the rows in FORCE_WINDOW, with the body force (the fluid mass times
+    |gravity|) and mu v0 / L x the plate length (Couette's shear force); else None.
     The series formulas are first checked against the CSV values (to SERIES_TOL)."""
     from .config import load
 
