@@ -19,7 +19,7 @@ NAMING = [ROOT / "README.md", *(p for d in ("taichi_sph", "cases", "tests") for 
 # docs pages written on other branches at the same time: until they are merged, links and
 # mentions of them are left to test_pages_written_elsewhere_are_in_docs (a skip, not a
 # failure).  Drop a name here once its page is in docs/.
-PENDING = {"validation.md", "wall_layer.md"}
+PENDING = {"wall_layer.md"}
 
 SKIP_DIRS = {".git", ".venv", "__pycache__", ".pytest_cache", "runs", "build", "dist", ".gl", ".whl"}
 MAX_BYTES = 4_000_000  # larger files (none are tracked) are not data that names a document
