@@ -357,9 +357,10 @@ def pictures(run_dirs, images: Path, labels=None) -> list[Path]:
 def moire(run_dir: Path, images: Path | None = None) -> list[tuple]:
     """The t = 0 frame (a square lattice of spacing s0, speed 0) at several picture sizes: the
     share of the column's pixels where the background shows through the elements, with
-    render.py as it is and with two larger point sizes (render.py's point size patched in this
-    process only: a proposal, not a change).  With images, also writes the 800x450 frame's
-    column (default renderer), enlarged 3x, as images/wall_layer_moire_t0.png."""
+    render.py as it is (sprites sqrt(2) s0 + 1 px), without that pixel of overlap (as it was
+    when the moire was reported) and with ceil(diameter) + 1 (the point size patched in this
+    process only).  With images, also writes the 800x450 frame's column without the overlap,
+    enlarged 3x, as images/wall_layer_moire_t0.png (the defect as reported)."""
     from PIL import Image
 
     import taichi_sph.render as R
@@ -373,7 +374,7 @@ def moire(run_dir: Path, images: Path | None = None) -> list[tuple]:
                 self.cloud_actor.prop.point_size = rule(R.SPHERE_SCALE * self.px_per_m * self.s0)
         return set_camera
 
-    rules = {"render.py": None, "diameter + 1 px": lambda px: px + 1.0,
+    rules = {"no overlap (before)": lambda px: px, "render.py (+1 px)": None,
              "ceil(diameter) + 1": lambda px: math.ceil(px) + 1.0}
     case = case_of(run_dir)
     s0 = float(case["method"]["element_size"])
@@ -394,7 +395,7 @@ def moire(run_dir: Path, images: Path | None = None) -> list[tuple]:
                 inner = np.asarray(img.crop((l + 3, t + 3, r - 3, b - 3)), int)  # off the edges and the wall line
                 light = float((inner.sum(axis=2) > 300).mean())
                 out.append((size, name, px, light))
-                if images is not None and size == "800x450" and rule is None:
+                if images is not None and size == "800x450" and name == "no overlap (before)":
                     images.mkdir(parents=True, exist_ok=True)
                     col = img.crop((l - 6, t - 6, r + 6, b + 6))
                     col = col.resize((3 * col.width, 3 * col.height), Image.NEAREST)

@@ -22,8 +22,9 @@ through its public read-out methods): the frames (``particles.pvd``), the case
   not wash the colours out), unless ``clim=(lo, hi)`` is given; one value everywhere gives
   (0, 1) or +-1 % around it.  The wall-load bar likewise (:func:`walls_colour_range`).
 - Elements are drawn as spheres (point sprites) about s0 (``method.element_size``) wide:
-  diameter in pixels = sqrt(2) x s0 x (pixels per metre at the focal plane), the circle
-  around an element's s0 x s0 square, so that a fluid at rest shows no gaps.
+  diameter in pixels = sqrt(2) x s0 x (pixels per metre at the focal plane) + 1, the circle
+  around an element's s0 x s0 square with a pixel of overlap, so that a fluid at rest shows
+  no gaps at any picture size; flat discs in 2D, lit spheres in 3D.
 - Walls are drawn at their pose of each frame (``wall_poses.csv``): closed containers
   (``closed_container``) semi-transparent (opacity 0.25) in 3D, other walls opaque grey; in
   2D walls are lines (3 px wide), all opaque (a line hides no fluid), containers darker.
@@ -90,6 +91,7 @@ WALL_COLOR_2D = {True: (0.25, 0.25, 0.25), False: (0.45, 0.45, 0.45)}  # closed 
 WALL_COLOR_3D = {True: (0.55, 0.60, 0.66), False: (0.50, 0.50, 0.50)}
 WALL_OPACITY_3D = {True: 0.25, False: 1.0}
 SPHERE_SCALE = math.sqrt(2.0)  # drawn diameter / s0: the circle around an element's s0 x s0 square
+SPRITE_OVERLAP_PX = 1.0  # [px] added to every sprite's diameter
 VIEW_ANGLE = 30.0  # deg, vertical, of the perspective cameras
 _SAMPLE_CAP = 2_000_000  # values pooled over all frames for the percentiles
 
@@ -527,7 +529,8 @@ class _Scene:
         self.cloud_actor = p.add_mesh(
             self.cloud, scalars="values" if scalar else None, color=None if scalar else (0.2, 0.45, 0.8),
             clim=self.clim, cmap=cmap, nan_color=NAN_COLOR, render_points_as_spheres=True, point_size=1.0,
-            show_scalar_bar=False, lighting=True, ambient=0.4, diffuse=0.7, specular=0.0)
+            # 2D: flat discs (shaded spheres band along the lattice rows); 3D: lit spheres for depth
+            show_scalar_bar=False, lighting=self.dim == 3, ambient=0.4, diffuse=0.7, specular=0.0)
         if not scalar:
             self.cloud_actor.mapper.SetScalarVisibility(False)
         bar = dict(vertical=True, position_x=1.0 - (1.0 - SCENE_REGION[0]) * 0.72, width=0.05, color="black",
@@ -633,7 +636,9 @@ class _Scene:
         pad = 0.5 * np.linalg.norm(self.hi - self.lo) + 4 * self.s0
         lo, hi = self.lo - pad, self.hi + pad
         self.plotter.renderer.ResetCameraClippingRange(lo[0], hi[0], lo[1], hi[1], lo[2], hi[2])
-        self.cloud_actor.prop.point_size = max(1.0, SPHERE_SCALE * self.px_per_m * self.s0)
+        # one pixel of overlap: sprites that only just touch leave pinholes wherever the
+        # lattice falls between pixels, a moire at small sizes (docs/wall_layer.md)
+        self.cloud_actor.prop.point_size = max(1.0, SPHERE_SCALE * self.px_per_m * self.s0 + SPRITE_OVERLAP_PX)
 
     def draw(self, cloud, walls=None, time=None) -> np.ndarray:
         """Render one picture and return it as (H, W, 3) uint8.

@@ -315,7 +315,7 @@ def test_render_command(dam, tmp_path, capsys):
     assert iio.improps(out, index=None).shape[:3] == (N_FRAMES, 120, 160)
     assert cli.main(["render", str(dam), "--field", "temperature", "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert "--field temperature: the frames of" in err and "\n" not in err.strip() and "Traceback" not in err
+    assert "--field temperature: no such field in the frames of" in err and "\n" not in err.strip() and "Traceback" not in err
     assert cli.main(["render", str(tmp_path), "--quiet"]) == 2
     assert "no frames (particles.pvd) here" in capsys.readouterr().err
 
