@@ -59,7 +59,7 @@ def _fail(raw):
      "wall_prandtl_number: expected a wall Prandtl number for which the two T+ branches"),  # Pr = 0.0017
     (lambda r: r["thermal"].update(enabled=False), "[[probes]] #3 ('T_low') quantity: expected a quantity other "
                                                    "than 'temperature'"),
-    (lambda r: r["thermal"].update(on=True), "[thermal] on: expected no such key"),
+    (lambda r: r["thermal"].update(on=True), "[thermal] on: no such key (known keys: enabled)"),
 ])
 def test_bad_thermal_and_wall_law_input_names_the_key(change, needle):
     raw = thermal_case()
