@@ -63,9 +63,11 @@ class _Checker(Checker):
             if not isinstance(v, str) or not _NAME_RE.match(v):
                 self.fail(where, "a name of letters, digits, '_' or '-'", v)
             return v
-        if kind == "int":
+        if kind in ("int", "pos_int"):
             if not isinstance(v, int) or isinstance(v, bool):
                 self.fail(where, "an integer", v)
+            if kind == "pos_int" and v < 1:
+                self.fail(where, "an integer >= 1", v)
             if key.choices and v not in key.choices:
                 self.fail(where, "one of " + ", ".join(map(str, key.choices)), v)
             return v
@@ -387,12 +389,19 @@ def load(path: str | Path, overrides: list[str] | None = None) -> "CaseConfig":
     if not path.is_file():
         raise CaseError(f"{path}: no such case file")
     try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError(f"{path}: not valid TOML: {exc}") from None
+        text = path.read_text()
     except UnicodeDecodeError:
         raise CaseError(f"{path}: not a text file") from None
-    source, base = str(path), path.resolve().parent
+    return loads(text, str(path), path.resolve().parent, overrides)
+
+
+def loads(text: str, source: str, base: Path, overrides: list[str] | None = None) -> "CaseConfig":
+    """Parse, override and validate a case given as TOML text (`source` names it in errors;
+    relative file paths are relative to `base`)."""
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{source}: not valid TOML: {exc}") from None
     if not overrides:
         return validate(raw, source, base)
     try:
@@ -467,6 +476,18 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "<dict>") -> 
             if len(parts) != 2:
                 raise CaseError(f"--set {path}: expected {parts[0]}.key=value")
             raw.setdefault(parts[0], {})[parts[1]] = value
+    return raw
+
+
+def absolute_paths(config) -> dict:
+    """The raw case with file paths made absolute, so that a copy elsewhere (the run folder,
+    a checkpoint) still runs."""
+    raw = copy.deepcopy(config.raw)
+    for item in raw.get("walls", []):
+        for table in (item, item.get("motion")):
+            if isinstance(table, dict) and isinstance(table.get("file"), str):
+                f = Path(table["file"])
+                table["file"] = str(f if f.is_absolute() else (Path(config.base_dir) / f).resolve())
     return raw
 
 

@@ -4,9 +4,9 @@ Imports nothing of Taichi or numpy, so that the CLI, the case-file checks and an
 that only catches these can import them before (or without) Taichi.
 
 Input errors (:class:`CaseError`, :class:`BackendUnavailable`, :class:`WallInputError`,
-:class:`MeshError`, :class:`RenderError`) are ValueErrors with a one-line message; the CLI
-prints it and exits with status 2.  :class:`SimulationError` and
-:class:`ViewerUnavailable` are RuntimeErrors.  The old import paths
+:class:`MeshError`, :class:`RenderError`, :class:`CheckpointError`) are ValueErrors with a
+one-line message; the CLI prints it and exits with status 2.  :class:`SimulationError`,
+:class:`OutputError` and :class:`ViewerUnavailable` are RuntimeErrors (exit status 1).  The old import paths
 (``taichi_sph.config.CaseError``, ``taichi_sph.walls.mesh.MeshError``, ...) name the
 same classes.
 
@@ -38,6 +38,15 @@ class MeshError(ValueError):
 
 class SimulationError(RuntimeError):
     """The run cannot go on (non-finite values, every element lost)."""
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used (missing, corrupt, of another build); names the file."""
+
+
+class OutputError(RuntimeError):
+    """A file of the run could not be written (disk full, no permission); the message names
+    the path, and the files written before it are intact."""
 
 
 class RenderError(ValueError):

@@ -6,10 +6,12 @@
     sim.wall_forces()["tank"]      # force on the wall [N] (2D: N per m depth)
     sim.set("fluid.viscosity", 1e-3); sim.run(until=1.0)
     sim.reset()                    # back to t = 0 without recompiling
+    sim.save_checkpoint("state.npz"); sim = Simulation.from_checkpoint("state.npz")  # continue later
 
 Building is :mod:`taichi_sph.builder`'s job; the walls' poses and loads are
 :class:`taichi_sph.walls.host.WallHost`'s, the info numbers :mod:`taichi_sph.plan`'s.
-``step()`` never prints; progress and files are the runner's business.
+``step()`` never prints; progress and files are the runner's business.  What a checkpoint
+holds is the registered state providers' (:mod:`taichi_sph.checkpoint`).
 """
 
 from __future__ import annotations
@@ -18,10 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import backend, fields, plan, report
+from . import __version__, backend, checkpoint, fields, plan, report
 from .builder import build
-from .config import apply_overrides, load, toml_value, validate
-from .errors import CaseError, SimulationError
+from .checkpoint import FieldState
+from .config import absolute_paths, apply_overrides, load, loads, to_toml, toml_value, validate
+from .errors import CaseError, CheckpointError, SimulationError
 from .integrator import NO_PARTICLES
 
 # keys that `set()` may change on a built simulation (no recompilation, no reallocation)
@@ -33,7 +36,10 @@ RUNTIME_KEYS = {
     ("walls", "stiffness_factor"), ("walls", "damping_factor"), ("walls", "normal_distance_factor"),
     ("walls", "tangential_distance_factor"), ("walls", "temperature"),
     ("fluid", "specific_heat"), ("fluid", "thermal_conductivity"),
+    ("output", "checkpoint_interval"), ("output", "checkpoint_keep"),
 }
+# sections whose keys leave the next time step as it is (a restore keeps the saved one)
+_STEP_NEUTRAL_SECTIONS = ("case", "output")
 NO_STATIC_LIMIT = 1e30  # [s] passed to the step when no static limit applies
 
 
@@ -59,6 +65,10 @@ class Simulation:
         self._initial = parts.initial
         self._reach = parts.reach
         self.warnings: list[str] = parts.warnings  # things the user should know; the CLI prints them
+        self.state_providers: dict = {}  # name -> provider (taichi_sph.checkpoint): what a checkpoint holds
+        self._register_own_state(parts.stepper.midpoint)
+        self.checkpoint_path = None  # the checkpoint this simulation was restored from (from_checkpoint)
+        self.checkpoint_meta = None
         self.reset()
         self.warnings += report.case_warnings(self.config, plan.rest_limits(self.config, self.consts))
 
@@ -71,6 +81,65 @@ class Simulation:
     @classmethod
     def from_dict(cls, raw: dict, base_dir=None, **kwargs):
         return cls(validate(raw, "<dict>", Path(base_dir) if base_dir else None), **kwargs)
+
+    @classmethod
+    def from_checkpoint(cls, path, overrides=None, arch: str = "auto", precision: str | None = None,
+                        wall_cache=None, scheme=None) -> "Simulation":
+        """Build the case a checkpoint holds and restore its state, so that stepping on
+        continues the run (on the CPU bit for bit as if it had not stopped).
+
+        path: a checkpoint file, or a run directory (the newest checkpoint in its
+        ``checkpoints/`` that reads back whole; each skipped one is in :attr:`warnings`);
+        overrides: ``section.key=value`` strings of :data:`RUNTIME_KEYS` only (any other key
+        is a CaseError naming it); precision: None for the checkpoint's own (another is a
+        CheckpointError).  The checkpoint's path and meta data are kept in
+        :attr:`checkpoint_path` and :attr:`checkpoint_meta`."""
+        path, arrays, meta, notes = _read_checkpoint(path)
+        if precision is not None and precision != meta["precision"]:
+            raise CheckpointError(f"--precision {precision}: {path} was written in {meta['precision']}; "
+                                  f"resume it in {meta['precision']}")
+        overrides = list(overrides or [])
+        for item in overrides:
+            key = item.split("=", 1)[0].strip()
+            parts = key.split(".")
+            if (parts[0], parts[-1]) not in RUNTIME_KEYS:
+                raise CaseError(f"--set {key}: cannot change when resuming (the checkpoint holds a state of "
+                                f"the case as built); changeable keys: {_runtime_key_list()}")
+        config = loads(meta["case_toml"], str(path), path.parent, overrides)
+        sim = cls(config, arch=arch, precision=meta["precision"], wall_cache=wall_cache, scheme=scheme)
+        try:
+            sim.restore_arrays(arrays)
+        except CheckpointError as exc:
+            raise CheckpointError(f"{path}: {exc}") from None
+        if any(item.split(".", 1)[0].strip() not in _STEP_NEUTRAL_SECTIONS for item in overrides):
+            sim._refresh_time_step()  # a changed sound speed, viscosity, ... changes the next step
+        if meta.get("package_version") != __version__:
+            notes.append(f"{path} was written by taichi-sph {meta.get('package_version')}, this is {__version__}")
+        sim.warnings += notes
+        sim.checkpoint_path, sim.checkpoint_meta = path, meta
+        return sim
+
+    def restore_checkpoint(self, path) -> None:
+        """Go back (or on) to the state of a checkpoint of this same case, without
+        rebuilding: a file, or a run directory's newest usable checkpoint (see
+        :meth:`from_checkpoint`).  CheckpointError naming the first key where the
+        checkpoint's case differs from this simulation's."""
+        path, arrays, meta, notes = _read_checkpoint(path)
+        if meta.get("precision") != backend.precision():
+            raise CheckpointError(f"{path}: written in {meta.get('precision')}, this simulation runs in "
+                                  f"{backend.precision()}")
+        ours = to_toml(absolute_paths(self.config))
+        if meta["case_toml"] != ours:
+            key = _first_difference(loads(meta["case_toml"], str(path), path.parent).raw,
+                                    loads(ours, self.config.source, self.config.base_dir).raw)
+            raise CheckpointError(f"{path}: a checkpoint of another case ({key} differs); build it with "
+                                  f"Simulation.from_checkpoint")
+        try:
+            self.restore_arrays(arrays)
+        except CheckpointError as exc:
+            raise CheckpointError(f"{path}: {exc}") from None
+        self.warnings += notes
+        self.checkpoint_path, self.checkpoint_meta = path, meta
 
     # build-time constants, by name
     dim = property(lambda self: self.consts.dim)
@@ -100,6 +169,7 @@ class Simulation:
         if self.thermal:
             st.T.from_numpy((ini.temperature - self.consts.t_ref).astype(npr))
         st.n_active[None] = len(ini.x)
+        st.id.from_numpy(np.arange(len(ini.x), dtype=np.int32))
         self.stepper.max_speed_seen[None] = 0.0
         self.time = 0.0  # simulated time [s]
         self.steps = 0
@@ -172,9 +242,8 @@ class Simulation:
         parts = key.split(".")
         section, name = parts[0], parts[-1]
         if (section, name) not in RUNTIME_KEYS:
-            allowed = ", ".join(sorted(f"{s}.{k}" for s, k in RUNTIME_KEYS))
             raise CaseError(f"{self.config.source}: {key}: cannot change on a built simulation "
-                            f"(rebuild it); changeable keys: {allowed}")
+                            f"(rebuild it); changeable keys: {_runtime_key_list()}")
         text = toml_value(value)
         raw = apply_overrides(self.config.raw, [f"{key}={text}"], self.config.source)
         new = validate(raw, self.config.source, self.config.base_dir)
@@ -185,9 +254,74 @@ class Simulation:
         self.config = new
         self.walls.config = new
         self.params.fill(self.consts, new.fluid, new.method, new.walls)
-        self._static_limit = self.stepper.static_limit(new.method.time_step_factor, new.walls)
-        self._dt = self._accept_dt(self.stepper.next_time_step(new.method.time_step_factor,
+        self._refresh_time_step()
+
+    def _refresh_time_step(self) -> None:
+        """The static limits and the next step [s] from the current parameters and state."""
+        m = self.config.method
+        self._static_limit = self.stepper.static_limit(m.time_step_factor, self.config.walls)
+        self._dt = self._accept_dt(self.stepper.next_time_step(m.time_step_factor,
                                                                min(self._static_limit, NO_STATIC_LIMIT)))
+
+    # --- checkpoints --------------------------------------------------------------------
+    def _register_own_state(self, midpoint) -> None:
+        st, stp = self.state, self.stepper
+        elements = {"x": st.x, "v": st.v, "a": st.a, "rho": st.rho, "drho": st.drho, "p": st.p, "id": st.id}
+        if self.thermal:
+            elements["T"] = st.T  # relative to Constants.t_ref [K]
+        self.register_state("clock", _Clock(self))
+        self.register_state("particles", FieldState({"n_active": st.n_active}, elements,
+                                                    count=lambda: int(st.n_active[None])))
+        # the step control: max|v|, max|a| of the last step and since the start (Mach), the
+        # half step of the last drift (load maps)
+        self.register_state("stepper", FieldState({"max_speed": stp.max_speed, "max_accel": stp.max_accel,
+                                                   "dt_out": stp.dt_out, "max_speed_seen": stp.max_speed_seen,
+                                                   "half_dt": midpoint.half_dt}))
+        self.register_state("walls", _WallState(self.walls, lambda: int(st.n_active[None])))
+
+    def register_state(self, name: str, provider) -> None:
+        """Add a state provider (``save() -> {name: array}``, ``restore(arrays)``) whose arrays
+        every checkpoint carries under `name` (see :mod:`taichi_sph.checkpoint`)."""
+        if "/" in name or name in self.state_providers:
+            raise ValueError(f"state provider {name!r}: expected a new name without '/'")
+        self.state_providers[name] = provider
+
+    def checkpoint_arrays(self) -> dict:
+        """{"<provider>/<name>": array}: the complete state, every provider's arrays."""
+        self._check_alive()
+        return {f"{p}/{k}": np.asarray(v) for p, prov in self.state_providers.items() for k, v in prov.save().items()}
+
+    def restore_arrays(self, arrays: dict) -> None:
+        """Restore the state of :meth:`checkpoint_arrays`; CheckpointError when a provider is
+        missing on either side or an array does not fit this build (its message names it)."""
+        self._check_alive()
+        parts = checkpoint.split(arrays)
+        for name in sorted(set(parts) ^ set(self.state_providers)):
+            side = "this build has no state provider" if name in parts else "the checkpoint has no state of"
+            raise CheckpointError(f"{side} '{name}' (the build and the checkpoint differ)")
+        for name, prov in self.state_providers.items():
+            try:
+                prov.restore(parts[name])
+            except CheckpointError as exc:
+                raise CheckpointError(f"state '{name}' {exc}") from None
+
+    def checkpoint_meta_data(self, output: dict | None = None) -> dict:
+        """The ``meta`` entry of a checkpoint of the current state (output: the run directory's
+        bookkeeping, written by the runner)."""
+        meta = {"format": checkpoint.FORMAT, "format_version": checkpoint.FORMAT_VERSION,
+                "package_version": __version__, "time_s": float(self.time), "steps": int(self.steps),
+                "dimension": self.dim, "precision": backend.precision(), "backend": self.backend,
+                "case_toml": to_toml(absolute_paths(self.config)), "providers": list(self.state_providers)}
+        if output is not None:
+            meta["output"] = output
+        return meta
+
+    def save_checkpoint(self, path) -> Path:
+        """Write the complete state into one checkpoint file (atomically; see
+        :mod:`taichi_sph.checkpoint`); :meth:`from_checkpoint` continues from it."""
+        path = Path(path)
+        checkpoint.write(path, self.checkpoint_arrays(), self.checkpoint_meta_data())
+        return path
 
     # --- read-out -----------------------------------------------------------------
     @property
@@ -213,6 +347,11 @@ class Simulation:
     def pressures(self) -> np.ndarray:
         """(N,) pressures [Pa]."""
         return self.state.to_numpy("p")
+
+    def ids(self) -> np.ndarray:
+        """(N,) int32 element ids: each element's number in the seeded order (0 .. n_initial-1),
+        which follows it through the reordering and across restarts."""
+        return self.state.to_numpy("id")
 
     def accelerations(self) -> np.ndarray:
         """(N, D) accelerations of the last force evaluation [m/s^2]."""
@@ -313,3 +452,72 @@ class Simulation:
         """Derived numbers of the case (what `taichi-sph info` prints), see :mod:`.plan`."""
         return plan.info_numbers(self.config, self.backend, backend.precision(), self.n_initial, True,
                                  self.wall_geometry, self._reach)
+
+
+def _read_checkpoint(path):
+    """(file, arrays, meta, warnings) of a checkpoint file, or of a run directory's newest usable one."""
+    path = Path(path)
+    if path.is_dir():
+        return checkpoint.CheckpointStore(path).newest_valid()
+    arrays, meta = checkpoint.read(path)
+    return path, arrays, meta, []
+
+
+def _first_difference(a, b, at: str = "") -> str | None:
+    """The first key (``section.key``, ``walls.#2.key``) where two raw cases differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in [*a, *(k for k in b if k not in a)]:
+            found = _first_difference(a.get(k), b.get(k), f"{at}.{k}" if at else k)
+            if found:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            found = _first_difference(x, y, f"{at}.#{i + 1}")
+            if found:
+                return found
+        return None
+    return None if a == b else (at or "the case")
+
+
+def _runtime_key_list() -> str:
+    return ", ".join(sorted(f"{s}.{k}" for s, k in RUNTIME_KEYS))
+
+
+class _Clock:
+    """State provider of the host's clock: time [s], steps, the next adaptive step [s]."""
+
+    def __init__(self, sim):
+        self.sim = sim
+
+    def save(self) -> dict:
+        return {"time_s": np.float64(self.sim.time), "steps": np.int64(self.sim.steps),
+                "time_step_s": np.float64(self.sim._dt)}
+
+    def restore(self, arrays: dict) -> None:
+        for key in ("time_s", "steps", "time_step_s"):
+            if key not in arrays:
+                raise CheckpointError(f"'{key}': missing")
+        self.sim.time = float(arrays["time_s"])
+        self.sim.steps = int(arrays["steps"])
+        self.sim._dt = float(arrays["time_step_s"])
+
+
+class _WallState:
+    """State provider of the walls: the poses last sent to the device (rotation, translation,
+    velocity field, torque reference; a free body would add its momentum here), the loads of
+    the last step and each element's y+."""
+
+    def __init__(self, walls, count):
+        inter = walls.interaction
+        self.walls = walls
+        loads = {} if inter is None else {"loads": inter.loads, "max_rate": inter.max_rate}
+        elements = {"y_plus": inter.y_plus} if inter is not None and inter.no_slip else {}
+        self.fields = FieldState(loads, elements, count)
+
+    def save(self) -> dict:
+        return {**self.walls.pose_state(), **self.fields.save()}
+
+    def restore(self, arrays: dict) -> None:
+        self.walls.restore_pose_state(arrays)
+        self.fields.restore(arrays)

@@ -9,11 +9,14 @@ neighbour grid and dropped.
 import taichi as ti
 
 
+ID_BYTES = 2 * 4  # the i32 id and its scratch for the reorder
+
+
 def particle_bytes(dim: int, thermal: bool, real_bytes: int) -> int:
     """Bytes of the particle fields per particle (host only, for memory checks and info)."""
     vec = 3 + 1  # x, v, a + scratch
     scl = 5 + 1 + (2 if thermal else 0)  # rho, drho, p, p/rho^2, rho(n+1/2) + scratch (+ T, dT/dt)
-    return real_bytes * (vec * dim + scl)
+    return real_bytes * (vec * dim + scl) + ID_BYTES
 
 
 @ti.data_oriented
@@ -28,6 +31,8 @@ class ParticleState:
     - ``p``    pressure from the equation of state [Pa]
     - ``T``    temperature minus the reference temperature T_ref [K] and ``dTdt`` its rate
                [K/s] (thermal model only; Constants.t_ref)
+    - ``id``   the element's number in the seeded order (i32), carried through every reorder,
+               so an element can be followed from frame to frame and across a restart
     """
 
     def __init__(self, dim: int, capacity: int, real, thermal: bool = False):
@@ -49,6 +54,8 @@ class ParticleState:
             self.T = ti.field(real, capacity)
             self.dTdt = ti.field(real, capacity)
             self.scalar_fields.append(self.T)
+        self.id = ti.field(ti.i32, capacity)
+        self._id_tmp = ti.field(ti.i32, capacity)
         self._vec_tmp = ti.Vector.field(dim, real, capacity)
         self._scl_tmp = ti.field(real, capacity)
 
@@ -72,6 +79,10 @@ class ParticleState:
                 self._scl_tmp[dest[i]] = f[i]
             for i in range(n_new[None]):
                 f[i] = self._scl_tmp[i]
+        for i in range(self.n_active[None]):
+            self._id_tmp[dest[i]] = self.id[i]
+        for i in range(n_new[None]):
+            self.id[i] = self._id_tmp[i]
         self.n_active[None] = n_new[None]
 
     def to_numpy(self, name: str):

@@ -1,6 +1,7 @@
 """The walls of a built run on the host side: their poses in time (sent to the device
 before each step), their outlines, and the loads of the last step read back per wall and
-per face."""
+per face.  A checkpoint saves the poses last sent (:meth:`WallHost.pose_state`), so that
+a restart needs no motion to be a function of time alone."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import math
 import numpy as np
 
 from ..backend import numpy_real
+from ..errors import CheckpointError
 from .build import outline
 from .law_registry import WALL_LAWS
 from .loads import face_loads
@@ -57,6 +59,27 @@ class WallHost:
         last = self._last_poses
         if not force and last is not None and all(np.array_equal(a, b) for a, b in zip(poses, last)):
             return  # e.g. planes sliding at a constant speed: nothing to send to the device
+        rot, trans, lin, spin, ref = poses
+        self.device.set_poses(rot, trans, lin, spin)
+        if self.interaction is not None:
+            self.interaction.ref.from_numpy(ref.astype(numpy_real()))
+        self._last_poses = poses
+
+    POSE_KEYS = ("rot", "trans", "lin", "spin", "ref")
+
+    def pose_state(self) -> dict:
+        """{"rot", "trans", "lin", "spin", "ref"}: the poses on the device now (those of the last
+        step's end time, see :meth:`poses`), float64, for a checkpoint."""
+        return {k: np.asarray(a, np.float64) for k, a in zip(self.POSE_KEYS, self._last_poses)}
+
+    def restore_pose_state(self, arrays: dict) -> None:
+        """Put the poses of :meth:`pose_state` back on the device."""
+        shapes = [a.shape for a in self.poses(0.0)]
+        for key, shape in zip(self.POSE_KEYS, shapes):
+            if key not in arrays or arrays[key].shape != shape:
+                raise CheckpointError(f"'{key}': expected wall poses of shape {shape}, got "
+                                      f"{arrays[key].shape if key in arrays else 'none'}")
+        poses = tuple(np.array(arrays[k], np.float64) for k in self.POSE_KEYS)
         rot, trans, lin, spin, ref = poses
         self.device.set_poses(rot, trans, lin, spin)
         if self.interaction is not None:
