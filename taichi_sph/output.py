@@ -11,9 +11,17 @@
     DIR/geometry/<wall>.vtp         each wall's surface in its own frame (pose at t = 0 not applied)
     DIR/geometry/walls.json         the walls: name, file, fluid side, closed container or not, moving
     DIR/wall_poses.csv              per frame: frame, time, per wall rotation (3x3) and translation
-    DIR/summary.json                how the run went, written at its end (also on failure)
+    DIR/summary.json                how the run went: "running" while it runs (a killed run
+                                    leaves it so), then why it stopped (also on failure)
+    DIR/checkpoints/                the run's checkpoints (taichi_sph.checkpoint; the runner's)
 
 Units are SI throughout; in 2D forces are per metre of depth [N/m] and masses [kg/m].
+
+Every file is complete or absent after a kill at any instant: the ``.vtp``, ``.pvd`` and
+``.json`` files are written to a temporary name and renamed, the CSV rows are whole lines
+written unbuffered (:mod:`taichi_sph.csvlog`).  A file that cannot be written (disk full,
+no permission) raises :class:`taichi_sph.errors.OutputError` naming it, with what was
+written before intact.
 This module imports neither Taichi nor VTK, so it is cheap to import; the ``.vtp``
 files come from the small writer :func:`write_vtp`.
 """
@@ -28,7 +36,9 @@ from pathlib import Path
 import numpy as np
 
 from .colours import pad3
-from .config import to_toml
+from .config import absolute_paths, to_toml
+from .csvlog import CsvLog
+from .errors import OutputError
 from .fields import frame_arrays
 
 FRAME_PATTERN = "frame_{:06d}.vtp"
@@ -43,10 +53,16 @@ def fmt(x) -> str:
 
 
 def atomic_write(path: Path, data: bytes) -> None:
-    """Write `data` to a temporary file beside `path`, then rename it over `path`."""
+    """Write `data` to a temporary file beside `path`, then rename it over `path` (a kill
+    leaves the old file or the new one, never part of one).  OutputError naming `path` when
+    it cannot be written; no temporary file is left then."""
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
 
 
 def _data_array(name: str, a: np.ndarray) -> str:
@@ -97,6 +113,18 @@ def write_vtp(path, points: np.ndarray, point_data: dict) -> None:
     _write_polydata(path, points, {"Verts": n}, verts, f"<PointData>{arrays}</PointData>")
 
 
+def frame_bytes(n: int, real_bytes: int, extra_float64: int = 0) -> int:
+    """Size of a frame of :func:`write_vtp` [bytes] for n elements (host only, for the
+    estimate of ``taichi-sph info``): points, velocity, pressure, density in the real type,
+    `extra_float64` more float64 scalars (temperature, y_plus), vertex cells; base64."""
+
+    def array(raw: int) -> int:
+        return 4 * ((4 + raw + 2) // 3) + 80  # base64 of the UInt32 count and the data, the tag
+    reals = [3 * real_bytes, 3 * real_bytes, real_bytes, real_bytes]
+    return (sum(array(n * b) for b in reals) + extra_float64 * array(8 * n) + 2 * array(4 * n)
+            + 300)  # the XML around them
+
+
 def write_surface_vtp(path, points: np.ndarray, cells: np.ndarray, cell_data: dict) -> None:
     """Write a surface as VTK XML PolyData: triangles (cells (F, 3)) or line segments
     (cells (F, 2), a 2D outline), with per-cell arrays {name: (F,) or (F, 2|3)}."""
@@ -119,47 +147,47 @@ def write_pvd(path, entries: list) -> None:
     atomic_write(Path(path), xml.encode("ascii"))
 
 
-def _absolute_paths(config) -> dict:
-    """The raw case with file paths made absolute, so the copy in the run folder still runs."""
-    import copy
-
-    raw = copy.deepcopy(config.raw)
-    for item in raw.get("walls", []):
-        for table in (item, item.get("motion")):
-            if isinstance(table, dict) and isinstance(table.get("file"), str):
-                f = Path(table["file"])
-                table["file"] = str(f if f.is_absolute() else (Path(config.base_dir) / f).resolve())
-    return raw
-
-
 class RunRecorder:
     """Writes one run's files into `out_dir` for the simulation `sim`.
 
-    Creating it makes the directory, writes ``case.toml`` and the CSV headers, and
-    removes the frames and ``particles.pvd`` of an earlier run in the same directory. Use as a context
+    Creating it makes the directory, writes ``case.toml`` and the CSV headers, and removes
+    the frames and ``particles.pvd`` of an earlier run in the same directory.  With
+    `resume`, the bookkeeping of a checkpoint (:meth:`state`), it continues the files of
+    that run instead: frames and wall-load files after the checkpoint are removed, each CSV
+    keeps the rows the checkpoint counted, the ``.pvd`` files list what is left; the notes
+    on the way (rows lost to a machine crash) are in :attr:`warnings`.  Use as a context
     manager, or call :meth:`close`.
     """
 
-    def __init__(self, out_dir, sim):
+    def __init__(self, out_dir, sim, resume: dict | None = None):
         self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        for old in [*self.out_dir.glob("frames/frame_*.vtp"), *self.out_dir.glob("particles.pvd"),
-                    *self.out_dir.glob("walls/*.vtp"), *self.out_dir.glob("walls.pvd"),
-                    *self.out_dir.glob("geometry/*.vtp"), *self.out_dir.glob("geometry/walls.json"),
-                    *self.out_dir.glob("wall_poses.csv")]:
-            old.unlink()
+        self.warnings: list[str] = []
+        try:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"{self.out_dir}: cannot create the output directory: {exc.strerror or exc}") from None
         self.frames_on = bool(sim.config.output.frames)
-        if self.frames_on:
-            (self.out_dir / "frames").mkdir(exist_ok=True)
-        self.frames: list[tuple[float, str]] = []  # (time [s], path relative to out_dir)
         self.loads_on = bool(sim.config.output.wall_loads) and len(sim.config.walls) > 0
-        if self.loads_on:
-            (self.out_dir / "walls").mkdir(exist_ok=True)
+        self.frames: list[tuple[float, str]] = []  # (time [s], path relative to out_dir)
         self.load_frames: list[tuple[float, str, int]] = []
-        (self.out_dir / "case.toml").write_text(to_toml(_absolute_paths(sim.config)))
+        if resume is None:
+            self._remove(["frames/frame_*.vtp", "particles.pvd", "walls/*.vtp", "walls.pvd", "geometry/*.vtp",
+                          "geometry/walls.json", "wall_poses.csv"])
+        else:
+            self.frames = [(float(t), str(rel)) for t, rel in resume["frames"]]
+            self.load_frames = [(float(t), str(rel), int(part)) for t, rel, part in resume["load_frames"]]
+            self._remove_after_checkpoint()
+        rows = (resume or {}).get("rows", {})
+        for folder, on in (("frames", self.frames_on), ("walls", self.loads_on)):
+            if on:
+                try:
+                    (self.out_dir / folder).mkdir(exist_ok=True)
+                except OSError as exc:
+                    raise OutputError(f"{self.out_dir / folder}: cannot create: {exc.strerror or exc}") from None
+        atomic_write(self.out_dir / "case.toml", to_toml(absolute_paths(sim.config)).encode())
         self._poses = None
         if sim.config.walls:
-            self.write_geometry(sim)
+            self.write_geometry(sim, rows.get("wall_poses.csv") if resume is not None else None)
 
         self.probe_columns = sim.probes.columns()
         self.walls = [w.name for w in sim.config.walls]
@@ -167,17 +195,60 @@ class RunRecorder:
         wall_columns = [c for w in self.walls
                         for c in [f"{w}.f{a}" for a in axes] + [f"{w}.t{a}" for a in "xyz"] + [f"{w}.contacts"]
                         + [f"{w}.{q}" for q in WALL_LAW_COLUMNS]]
-        self._probes = open(self.out_dir / "probes.csv", "w", newline="")
-        self._walls = open(self.out_dir / "walls.csv", "w", newline="")
-        for f, cols in ((self._probes, self.probe_columns), (self._walls, wall_columns)):
-            f.write(",".join(["time"] + cols) + "\n")
-            f.flush()
+        self._probes = self._log("probes.csv", ["time"] + self.probe_columns, rows, resume is not None)
+        self._walls = self._log("walls.csv", ["time"] + wall_columns, rows, resume is not None)
+        if resume is not None:
+            if self.frames_on:
+                write_pvd(self.out_dir / "particles.pvd", self.frames)
+            if self.loads_on:
+                write_pvd(self.out_dir / "walls.pvd", self.load_frames)
 
-    def write_geometry(self, sim) -> None:
+    def _log(self, name: str, columns: list[str], rows: dict, resume: bool) -> CsvLog:
+        if not resume:
+            return CsvLog.create(self.out_dir / name, columns)
+        log, notes = CsvLog.resume(self.out_dir / name, columns, int(rows.get(name, 0)))
+        self.warnings += notes
+        return log
+
+    def _remove(self, patterns: list[str]) -> None:
+        for pattern in patterns:
+            for old in self.out_dir.glob(pattern):
+                old.unlink()
+
+    def _remove_after_checkpoint(self) -> None:
+        """The files of the lost future: frames and wall-load files the checkpoint does not
+        list, and the temporaries of writes a kill interrupted."""
+        kept = {rel for _, rel in self.frames} | {rel for _, rel, _ in self.load_frames}
+        for pattern in ("frames/frame_*.vtp", "walls/*.vtp"):
+            for f in self.out_dir.glob(pattern):
+                if f.relative_to(self.out_dir).as_posix() not in kept:
+                    f.unlink()
+        self._remove(["*.tmp", "frames/*.tmp", "walls/*.tmp", "geometry/*.tmp"])
+
+    def state(self) -> dict:
+        """The bookkeeping a checkpoint keeps to resume these files: the frames and wall-load
+        files (time [s], path[, part]) and the rows of each CSV file."""
+        rows = {"probes.csv": self._probes.rows, "walls.csv": self._walls.rows}
+        if self._poses is not None:
+            rows["wall_poses.csv"] = self._poses.rows
+        return {"frames": [list(e) for e in self.frames], "load_frames": [list(e) for e in self.load_frames],
+                "rows": rows}
+
+    def sync(self) -> None:
+        """Force the CSV rows to the disk (before a checkpoint counts them)."""
+        for log in (self._probes, self._walls, self._poses):
+            if log is not None:
+                log.sync()
+
+    def write_geometry(self, sim, pose_rows: int | None = None) -> None:
         """``geometry/<wall>.vtp`` and ``geometry/walls.json`` (for renderers), and the header of
-        ``wall_poses.csv``, whose rows say where each wall is in each frame."""
+        ``wall_poses.csv``, whose rows say where each wall is in each frame (pose_rows: resume
+        that file after its first `pose_rows` rows)."""
         geo = self.out_dir / "geometry"
-        geo.mkdir(exist_ok=True)
+        try:
+            geo.mkdir(exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"{geo}: cannot create: {exc.strerror or exc}") from None
         entries = []
         for w, wg, (points, cells) in zip(sim.config.walls, sim.wall_geometry, sim.wall_outlines().values()):
             rel = f"geometry/{w.name}.vtp"
@@ -187,9 +258,11 @@ class RunRecorder:
         atomic_write(geo / "walls.json", (json.dumps({"dimension": sim.dim, "walls": entries}, indent=2) + "\n").encode())
         cols = ["frame", "time"] + [f"{w.name}.{c}" for w in sim.config.walls
                                     for c in [f"r{i}{j}" for i in range(3) for j in range(3)] + ["x", "y", "z"]]
-        self._poses = open(self.out_dir / "wall_poses.csv", "w", newline="")
-        self._poses.write(",".join(cols) + "\n")
-        self._poses.flush()
+        if pose_rows is None:
+            self._poses = CsvLog.create(self.out_dir / "wall_poses.csv", cols)
+        else:
+            self._poses, notes = CsvLog.resume(self.out_dir / "wall_poses.csv", cols, pose_rows)
+            self.warnings += notes
 
     def _write_pose_row(self, sim, frame: int) -> None:
         rot, trans, _, _, _ = sim.wall_poses(sim.time)
@@ -200,8 +273,7 @@ class RunRecorder:
             t3 = np.zeros(3)
             t3[: sim.dim] = trans[k]
             row += [fmt(x) for x in r3.ravel()] + [fmt(x) for x in t3]
-        self._poses.write(",".join(row) + "\n")
-        self._poses.flush()
+        self._poses.write_row(row)
 
     def write_frame(self, sim, extra: dict | None = None) -> None:
         """Write the particles of `sim` now, and rewrite ``particles.pvd``.
@@ -236,22 +308,22 @@ class RunRecorder:
         """Append one row to ``probes.csv`` and ``walls.csv`` at the current time."""
         t = fmt(sim.time)
         values = sim.probe_values()
-        self._probes.write(",".join([t] + [fmt(values[c]) for c in self.probe_columns]) + "\n")
-        self._probes.flush()
+        self._probes.write_row([t] + [fmt(values[c]) for c in self.probe_columns])
         forces, torques, contacts = sim.wall_forces(), sim.wall_torques(), sim.wall_contacts()
         heat, shear = sim.wall_heat(), sim.wall_shear()
         row = [t]
         for w in self.walls:
             row += [fmt(f) for f in forces[w]] + [fmt(x) for x in torques[w]] + [str(contacts[w])]
             row += [fmt(heat[w]), fmt(shear[w]["shear"]), fmt(shear[w]["u_tau"]), fmt(shear[w]["y_plus"])]
-        self._walls.write(",".join(row) + "\n")
-        self._walls.flush()
+        self._walls.write_row(row)
 
     def write_summary(self, sim, stopped: str, message: str, wall_clock_s: float,
-                      particle_steps_per_second: float | None) -> dict:
+                      particle_steps_per_second: float | None, extra: dict | None = None) -> dict:
         """Write ``summary.json`` (atomically) and return its contents.
 
-        stopped: "end_time", "interrupted", "nan", "all_particles_lost" or "error".
+        stopped: "running" (while it runs: a run killed outright leaves it so), "end_time",
+        "interrupted" (SIGINT, Ctrl-C), "terminated" (SIGTERM), "nan", "all_particles_lost"
+        or "error"; extra: more keys (the last checkpoint).
         wall_clock_s: run time [s] including the first step (kernel compilation);
         particle_steps_per_second: measured after the first step (None if undefined).
         """
@@ -275,15 +347,15 @@ class RunRecorder:
             "frames": len(self.frames),
             "backend": sim.backend,
             "precision": backend.precision(),
+            **(extra or {}),
         }
         atomic_write(self.out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
         return summary
 
     def close(self) -> None:
-        self._probes.close()
-        self._walls.close()
-        if self._poses is not None:
-            self._poses.close()
+        for log in (getattr(self, "_probes", None), getattr(self, "_walls", None), self._poses):
+            if log is not None:
+                log.close()
 
     def __enter__(self):
         return self
