@@ -5,6 +5,13 @@
 
 The step is clipped so that the simulated time lands exactly on every history time
 (``case.history_interval``), frame time (``case.output_interval``) and the end time.
+
+Checkpoints (:mod:`taichi_sph.checkpoint`) go to ``out_dir/checkpoints/``: after the first
+step at or past every multiple of ``[output] checkpoint_interval`` (the steps are not
+clipped for them, so checkpointing changes nothing in the run), at the end time when that
+interval is set, and on SIGTERM or SIGINT (:mod:`taichi_sph.signals`), after which the run
+stops.  ``run_case(sim, out_dir, resume=True)`` with a simulation from
+:meth:`Simulation.from_checkpoint` continues the files of the run in place.
 """
 
 from __future__ import annotations
@@ -15,7 +22,10 @@ import sys
 import time as _time
 from dataclasses import dataclass
 
+from .checkpoint import CheckpointStore
+from .errors import CheckpointError, OutputError
 from .output import RunRecorder
+from .signals import StopSignals
 from .simulation import SimulationError
 
 
@@ -81,42 +91,85 @@ def _next_multiple(t: float, interval: float, tol: float) -> float:
     return (math.floor((t + tol) / interval) + 1) * interval
 
 
-def _advance(sim, target: float, meter: _Meter) -> None:
-    """Step until sim.time == target [s] (Simulation.run lands on it without slivers)."""
-    sim.run(until=target, callback=meter.after_step)
+def _advance(sim, target: float, after_step) -> None:
+    """Step until sim.time == target [s] (Simulation.run lands on it without slivers), or
+    until after_step(sim) returns True; from where it stopped, the same call goes on with
+    the same steps (Simulation.run keeps no state between calls)."""
+    sim.run(until=target, callback=after_step)
 
 
-def run_case(sim, out_dir, end_time: float | None = None, progress=None) -> dict:
+def run_case(sim, out_dir, end_time: float | None = None, progress=None, resume: bool = False) -> dict:
     """Run `sim` from its current time to `end_time` [s] (default: the case's), writing into `out_dir`.
 
     Writes a frame and a history row at the start, then at every output / history
-    interval and at the end time (see :mod:`taichi_sph.output` for the files).
-    progress: called with a :class:`Progress` after every step.
+    interval and at the end time (see :mod:`taichi_sph.output` for the files), and the
+    checkpoints (module text). progress: called with a :class:`Progress` after every step.
+    resume: `sim` comes from :meth:`Simulation.from_checkpoint` of a checkpoint in
+    ``out_dir/checkpoints``: the files continue where it stands (nothing is written at its
+    time again; newer checkpoints are removed).
 
-    Returns the summary (also written to ``summary.json``); its ``stopped`` is
-    "end_time", "nan" (non-finite values), "all_particles_lost" or "interrupted"
-    (KeyboardInterrupt). Any other exception is re-raised after the summary is
-    written with stopped = "error".
+    Returns the summary (also written to ``summary.json``, with stopped = "running" while
+    the run goes on); its ``stopped`` is "end_time", "nan" (non-finite values),
+    "all_particles_lost", "interrupted" (SIGINT or KeyboardInterrupt) or "terminated"
+    (SIGTERM). Any other exception (OutputError: a file could not be written) is re-raised
+    after the summary is written with stopped = "error", where it can be.
     """
-    case = sim.config.case
+    case, out_cfg = sim.config.case, sim.config.output
     end = case.end_time if end_time is None else float(end_time)
-    out_int, hist_int = case.output_interval, case.history_interval
-    tol = 1e-9 * min(out_int, hist_int, end)
+    out_int, hist_int, ck_int = case.output_interval, case.history_interval, out_cfg.checkpoint_interval
+    tol = 1e-9 * min(out_int, hist_int, end, ck_int or math.inf)
     meter = _Meter(end, progress)
-    recorder = RunRecorder(out_dir, sim)
+    store = CheckpointStore(out_dir, out_cfg.checkpoint_keep)
+    saved = None  # the runner's part of the checkpoint resumed from
+    last = None  # the last checkpoint written or resumed from: {"file", "time_s", "steps"}
+    if resume:
+        meta = sim.checkpoint_meta or {}
+        if "output" not in meta:
+            raise CheckpointError(f"{sim.checkpoint_path}: not a checkpoint of a run directory (no output "
+                                  f"bookkeeping); continue it with Simulation.run")
+        saved = meta["output"]
+        store.discard_after(sim.checkpoint_path)
+        last = {"file": f"{store.dir.name}/{sim.checkpoint_path.name}", "time_s": sim.time, "steps": sim.steps}
+    else:
+        store.clear()  # an earlier run's checkpoints would resume the wrong run
+    recorder = RunRecorder(out_dir, sim, saved)
+    sim.warnings += recorder.warnings
+    wall_before = float(saved["wall_clock_s"]) if saved else 0.0
+    stop = StopSignals()
+
+    def wall_clock() -> float:
+        return wall_before + _time.perf_counter() - meter.start
 
     def summary(stopped: str, message: str) -> dict:
-        return recorder.write_summary(sim, stopped, message, _time.perf_counter() - meter.start,
-                                      meter.report(sim).particle_steps_per_second)
+        return recorder.write_summary(sim, stopped, message, wall_clock(),
+                                      meter.report(sim).particle_steps_per_second, {"last_checkpoint": last})
+
+    def write_checkpoint() -> None:
+        nonlocal last
+        if last is not None and last["steps"] == sim.steps:
+            return  # this state is saved already
+        recorder.sync()  # the rows the checkpoint counts are on the disk before it
+        output = {**recorder.state(), "wall_clock_s": wall_clock()}
+        path = store.write(sim.checkpoint_arrays(), sim.checkpoint_meta_data(output), sim.steps)
+        last = {"file": f"{store.dir.name}/{path.name}", "time_s": float(sim.time), "steps": sim.steps}
+        summary("running", _RUNNING)
+
+    due = {"checkpoint": _next_multiple(sim.time, ck_int, tol) if ck_int else math.inf}
+
+    def after_step(s) -> bool:
+        meter.after_step(s)
+        return stop.received is not None or s.time >= due["checkpoint"] - tol
 
     stopped, message = "end_time", f"reached the end time {end:g} s"
     try:
-        with recorder:
-            recorder.write_history(sim)
-            recorder.write_frame(sim)
+        with stop, recorder:
+            if not resume:
+                recorder.write_history(sim)
+                recorder.write_frame(sim)
+            summary("running", _RUNNING)
             t_hist, t_frame = _next_multiple(sim.time, hist_int, tol), _next_multiple(sim.time, out_int, tol)
             while end - sim.time > tol:
-                _advance(sim, min(t_hist, t_frame, end), meter)
+                _advance(sim, min(t_hist, t_frame, end), after_step)
                 done = end - sim.time <= tol
                 if done or sim.time >= t_hist - tol:
                     recorder.write_history(sim)
@@ -124,15 +177,33 @@ def run_case(sim, out_dir, end_time: float | None = None, progress=None) -> dict
                 if done or sim.time >= t_frame - tol:
                     recorder.write_frame(sim)
                     t_frame = _next_multiple(sim.time, out_int, tol)
+                if stop.received is not None and not done:
+                    write_checkpoint()
+                    stopped = "terminated" if stop.received == "SIGTERM" else "interrupted"
+                    message = (f"stopped by {stop.received} at t = {sim.time:.6g} s (step {sim.steps}); "
+                               f"{last['file']} written: taichi-sph run --resume {out_dir} continues")
+                    break
+                if sim.time >= due["checkpoint"] - tol:
+                    write_checkpoint()
+                    due["checkpoint"] = _next_multiple(sim.time, ck_int, tol)
+            if stopped == "end_time" and ck_int:
+                write_checkpoint()  # a later --resume with a larger --end-time goes on from here
     except SimulationError as exc:
         stopped = "all_particles_lost" if sim.n_particles == 0 else "nan"
         message = str(exc)
     except KeyboardInterrupt:
         stopped, message = "interrupted", f"interrupted at t = {sim.time:.6g} s (step {sim.steps})"
     except Exception as exc:
-        summary("error", f"{type(exc).__name__}: {exc}")
+        try:
+            summary("error", f"{type(exc).__name__}: {exc}")
+        except OutputError:
+            pass  # the disk that failed the run may not take the summary either
         raise
     return summary(stopped, message)
+
+
+_RUNNING = ("running, or killed before it could say why it stopped (then taichi-sph run --resume "
+            "continues it from its last checkpoint)")
 
 
 def _duration(s: float) -> str:

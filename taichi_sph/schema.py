@@ -117,6 +117,12 @@ SECTIONS = (
             "With every frame, write each wall's surface (its mesh, or a tessellation of the primitive) as "
             "`walls/<wall>_NNNNNN.vtp` with the loads of that step per face: `pressure` [Pa], `shear` [Pa], "
             "`force` [N] (2D: per m depth), `contacts`; and `walls.pvd`."),
+        Key("checkpoint_interval", "pos_float", None, "s",
+            "Simulated time between checkpoints `checkpoints/checkpoint_NNNNNNNNNN.npz` (the complete state; "
+            "`taichi-sph run --resume DIR` continues from the newest), written after the first step at or past "
+            "each multiple and at the end time; default none: only SIGTERM and SIGINT (Ctrl-C) write one, "
+            "before the run stops."),
+        Key("checkpoint_keep", "pos_int", 2, "-", "How many checkpoints to keep (the oldest are removed)."),
     ), required=False),
     Section("fluid_blocks", "Regions filled with fluid at the start, on a lattice of spacing s0 "
                             "(first layer s0/2 inside the block; lattice points closer than s0/2 to a wall are dropped).", (
@@ -266,6 +272,7 @@ SECTION_BY_NAME = {s.name: s for s in SECTIONS}
 KIND_TEXT = {
     "name": "string (letters, digits, `_`, `-`)",
     "int": "integer",
+    "pos_int": "integer >= 1",
     "float": "number",
     "pos_float": "number > 0",
     "nonneg_float": "number >= 0",
