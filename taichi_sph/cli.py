@@ -3,15 +3,18 @@
     taichi-sph run CASE.toml [--out DIR] [--arch auto|cpu|gpu] [--precision f32|f64]
                              [--end-time T] [--set section.key=value]... [--quiet]
                              [--render [FILE|DIR]] [--gui [FIELD]]
+    taichi-sph run --resume RUN_DIR [--end-time T] [--set section.key=value]... [--arch ...]
+                                    # on from the newest checkpoint, in place
     taichi-sph info CASE.toml [--arch ...] [--precision ...] [--set section.key=value]...
     taichi-sph validate RUN_DIR           # checks with PASS/FAIL: exit 0 all passed, 1 one failed
     taichi-sph render RUN_DIR [--field F] [--out FILE|DIR] [--fps N] [--size WxH] [--camera C]
                               [--clim LO,HI] [--frame N | --time T] [--walls-field pressure|shear] [--quiet]
     taichi-sph schema
 
-Exit status: 0 success; 2 bad input (the case file, an override or the command line),
-with one line ``taichi-sph: error: ...`` on stderr; 1 a run that failed (non-finite
-values, every particle lost, interrupted, any other error), with a one-line reason on
+Exit status: 0 success; 2 bad input (the case file, an override or the command line, a
+run directory without a usable checkpoint), with one line ``taichi-sph: error: ...`` on
+stderr; 1 a run that failed (non-finite values, every particle lost, interrupted or
+terminated, a file that could not be written, any other error), with a one-line reason on
 stderr and the files written so far kept.
 """
 
@@ -26,7 +29,7 @@ from pathlib import Path
 
 from . import fields
 from .config import load
-from .errors import BackendUnavailable, CaseError
+from .errors import BackendUnavailable, CaseError, CheckpointError, OutputError
 
 PROG = "taichi-sph"
 MACH_LIMIT = 0.1  # weakly compressible SPH keeps density errors ~Mach^2 below 1 %
@@ -40,17 +43,21 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description="Weakly compressible SPH in Taichi.")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def case_args(p):
-        p.add_argument("case", metavar="CASE.toml", help="case file")
+    def case_args(p, optional=False):
+        p.add_argument("case", metavar="CASE.toml", help="case file", **({"nargs": "?"} if optional else {}))
         p.add_argument("--arch", choices=("auto", "cpu", "gpu"), default="auto",
                        help="Taichi backend (default auto: a GPU when there is one)")
-        p.add_argument("--precision", choices=("f32", "f64"), default="f32", help="real type (default f32)")
+        p.add_argument("--precision", choices=("f32", "f64"), default=None,
+                       help="real type (default f32; a resumed run keeps its checkpoint's)")
         p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                        help="override a case value (repeatable), e.g. method.element_size=0.01 or "
                             "walls.tank.damping_factor=0.1")
 
-    run = sub.add_parser("run", help="run a case")
-    case_args(run)
+    run = sub.add_parser("run", help="run a case, or resume a run from its newest checkpoint")
+    case_args(run, optional=True)
+    run.add_argument("--resume", metavar="RUN_DIR",
+                     help="continue the run in RUN_DIR from its newest checkpoint that reads back whole, in place "
+                          "(instead of CASE.toml; --set may change only what Simulation.set allows)")
     run.add_argument("--out", metavar="DIR", help="output directory (default runs/<case name>)")
     run.add_argument("--end-time", type=float, metavar="T", help="simulated end time [s] (overrides case.end_time)")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no summary on stdout")
@@ -106,15 +113,18 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _build(config, args):
-    """Build the Simulation; Taichi's start-up line goes to stderr (or nowhere with --quiet)."""
+def _build(config, args, resume_dir=None, overrides=()):
+    """Build the Simulation (from the newest checkpoint of `resume_dir` when given); Taichi's
+    start-up line goes to stderr (or nowhere with --quiet)."""
     from .simulation import Simulation  # imported outside the redirection: Taichi checks sys.stdout
 
     quiet = getattr(args, "quiet", False)
     with open(os.devnull, "w") as null, contextlib.redirect_stdout(null if quiet else sys.stderr):
-        sim = Simulation(config, arch=args.arch, precision=args.precision)
-    for text in sim.warnings:
-        print(f"{PROG}: warning: {text}", file=sys.stderr)
+        if resume_dir is not None:
+            sim = Simulation.from_checkpoint(resume_dir, overrides, arch=args.arch, precision=args.precision)
+        else:
+            sim = Simulation(config, arch=args.arch, precision=args.precision or "f32")
+    _print_warnings(sim)
     if not quiet:
         for w in sim.wall_geometry:
             rep = w.field_report()
@@ -124,7 +134,31 @@ def _build(config, args):
             elif rep["source"] == "cache":
                 print(f"{PROG}: wall '{w.name}': distance field read from the cache in {rep['seconds']:.2g} s",
                       file=sys.stderr)
+    if resume_dir is not None and not quiet:
+        meta = sim.checkpoint_meta
+        print(f"{PROG}: resuming from {sim.checkpoint_path} (t = {meta['time_s']:.6g} s, step {meta['steps']})",
+              file=sys.stderr)
     return sim
+
+
+def _print_warnings(sim) -> None:
+    """Print the simulation's warnings not printed yet (the build's, then the run's)."""
+    done = getattr(sim, "_warnings_printed", 0)
+    for text in sim.warnings[done:]:
+        print(f"{PROG}: warning: {text}", file=sys.stderr)
+    sim._warnings_printed = len(sim.warnings)
+
+
+def _check_writable(out: Path) -> str | None:
+    """Why the output directory cannot be written (None: it can), found before compiling."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        return f"{out}: cannot write the output directory: {exc.strerror or exc}"
+    return None
 
 
 def _bytes(n: float) -> str:
@@ -175,6 +209,12 @@ def format_info(info: dict, end_time: float) -> str:
     mem = d.pop("memory_bytes")
     rows.append(("memory", f"particles {_bytes(mem['particles'])} ({mem['per_particle']} B each), "
                            f"cells {_bytes(mem['cells'])}, walls {_bytes(mem['walls'])}"))
+    est = d.pop("output", None)
+    if est is not None:
+        ck = (f"{est['checkpoints']} checkpoints kept x {_bytes(est['checkpoint_each_bytes'])}" if est["checkpoints"]
+              else f"no checkpoints (one of {_bytes(est['checkpoint_each_bytes'])} on SIGTERM or Ctrl-C)")
+        rows.append(("output", f"~{_bytes(est['total_bytes'])} on disk: {est['frames']} frames x "
+                               f"{_bytes(est['frame_bytes'])}, CSV histories {_bytes(est['history_bytes'])}, {ck}"))
     rows += [(k, str(v)) for k, v in d.items()]  # keys added to info() after this was written
     width = max(len(k) for k, _ in rows) + 2
     return "\n".join(f"{k:<{width}}{v}" for k, v in rows)
@@ -204,7 +244,21 @@ def _cmd_run(args) -> int:
     overrides = list(args.set)
     if args.end_time is not None:
         overrides.append(f"case.end_time={args.end_time!r}")
-    config = load(args.case, overrides)
+    resume = args.resume is not None
+    if resume:
+        for given, flag in ((args.case, "CASE.toml"), (args.out, "--out"), (args.gui, "--gui")):
+            if given is not None:
+                raise CaseError(f"--resume {args.resume}: {flag} cannot go with it (the run continues in place, "
+                                f"with the case its checkpoint holds)")
+        out = Path(args.resume)
+        if not out.is_dir():
+            raise CheckpointError(f"--resume {out}: no such run directory")
+        config = None
+    else:
+        if args.case is None:
+            raise CaseError("run: expected CASE.toml, or --resume RUN_DIR")
+        config = load(args.case, overrides)
+        out = Path(args.out) if args.out else Path("runs") / config.case.name
     if args.gui is not None:
         from .viewer import ViewerUnavailable, check_display
 
@@ -217,19 +271,27 @@ def _cmd_run(args) -> int:
         except ViewerUnavailable as exc:
             _error(str(exc))
             return 2
-    sim = _build(config, args)
-    out = Path(args.out) if args.out else Path("runs") / config.case.name
+    elif (why := _check_writable(out)) is not None:  # before the kernels compile
+        _error(why)
+        return 1
+    sim = _build(config, args, resume_dir=out if resume else None, overrides=overrides)
     if args.gui is not None:
         return _gui(sim, args.gui, out, args.quiet)
     bar = None if args.quiet else ProgressBar()
     try:
-        summary = run_case(sim, out, progress=bar)
+        summary = run_case(sim, out, progress=bar, resume=resume)
+    except (CheckpointError, CaseError):
+        raise  # bad input: exit 2
+    except OutputError as exc:
+        _error(f"{exc} (the files written before it are intact in {out})")
+        return 1
     except Exception as exc:
         _error(f"run failed: {type(exc).__name__}: {exc} (files so far in {out})")
         return 1
     finally:
         if bar is not None:
             bar.close()
+    _print_warnings(sim)
     if not args.quiet:
         print(format_summary(summary, out))
     if summary["stopped"] != "nan" and summary.get("max_mach", 0.0) > MACH_LIMIT:
@@ -247,7 +309,7 @@ def _cmd_info(args) -> int:
     from .plan import case_info  # host only: no Taichi fields, no kernels, no voxelising
 
     config = load(args.case, args.set)
-    info, notes = case_info(config, arch=args.arch, precision=args.precision)
+    info, notes = case_info(config, arch=args.arch, precision=args.precision or "f32")
     for text in notes:
         print(f"{PROG}: warning: {text}", file=sys.stderr)
     print(format_info(info, config.case.end_time))
@@ -342,9 +404,12 @@ def main(argv: list[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 2
     try:
         return args.func(args)
-    except (CaseError, BackendUnavailable) as exc:
+    except (CaseError, BackendUnavailable, CheckpointError) as exc:
         _error(str(exc))
         return 2
+    except OutputError as exc:
+        _error(str(exc))
+        return 1
     except KeyboardInterrupt:
         _error("interrupted")
         return 1

@@ -19,17 +19,19 @@ import time
 
 import numpy as np
 
+from .checkpoint import bytes_per_element as checkpoint_bytes_per_element
 from .errors import CaseError, WallInputError
 from .integrator import time_step_limits
 from .kernels import SmoothingKernel
 from .neighbors import GRID_BYTES_PER_PARTICLE, cell_counts, cell_grid_bytes
+from .output import WALL_LAW_COLUMNS, frame_bytes
 from .parameters import ETA2_FACTOR, Constants
 from .seeding import block_box, lattice_counts, seed
 from .state import particle_bytes
 from .walls import geometry as geo
 from .walls.build import band_width, grid_nodes, prepare_walls
 from .walls.contact import stiffness
-from .walls.law_registry import THERMAL_WALLS
+from .walls.law_registry import THERMAL_WALLS, WALL_LAWS
 from .walls.sdf import band_estimate, cached_mesh_grid, default_cache_dir
 from .walls.wall_laws import p_function, thermal_sublayer_y_plus
 
@@ -38,6 +40,8 @@ HOST_BYTES_PER_NODE = 8 * 4 * 6  # float64 closest-point temporaries while voxel
 HOST_BYTES_PER_ELEMENT = 400  # seeding arrays (float64) plus the Taichi fields, per element
 MEMORY_FRACTION = 0.8  # a case may plan for at most this share of the machine's memory
 EXACT_PAIR_LIMIT = 20_000_000  # point-triangle pairs info may spend on a mesh's elements (~10 s)
+CSV_BYTES_PER_VALUE = 12  # a number as the CSV files write it (9 significant digits), with its comma
+CHECKPOINT_OVERHEAD_BYTES = 10_000  # a checkpoint's meta data, the case and the zip entries
 
 
 def kernel_of(cfg) -> SmoothingKernel:
@@ -171,6 +175,32 @@ def wall_stiffness(cfg, name: str) -> float:
                      cfg.case.dimension)
 
 
+def _times(end: float, interval: float) -> int:
+    """Output times in [0, end] of a run [s] writing every `interval` [s] and at the end."""
+    n = math.floor(end / interval * (1 + 1e-9)) + 1
+    return n + (0 if abs(end - (n - 1) * interval) <= 1e-9 * end else 1)
+
+
+def output_estimate(cfg, particles: int, real_bytes: int) -> dict:
+    """Disk space a run of the case takes [bytes] (host only): frames, CSV histories and
+    the checkpoints kept (none without [output] checkpoint_interval; a SIGTERM writes one of
+    `checkpoint_each_bytes`).  Wall-load maps ([output] wall_loads) are not counted."""
+    dim, case, out = cfg.case.dimension, cfg.case, cfg.output
+    thermal = bool(cfg.thermal.enabled)
+    no_slip = any(WALL_LAWS[w.boundary_type].no_slip for w in cfg.walls)
+    n_frames = _times(case.end_time, case.output_interval) if out.frames else 0
+    poses = len(cfg.walls) * 12 * CSV_BYTES_PER_VALUE + 2 * CSV_BYTES_PER_VALUE if cfg.walls else 0
+    frame = frame_bytes(particles, real_bytes, int(thermal) + int(no_slip)) + poses
+    probe_cols = sum(dim if p.quantity == "velocity" else 1 for p in cfg.probes)
+    wall_cols = len(cfg.walls) * (dim + 3 + 1 + len(WALL_LAW_COLUMNS))
+    rows = _times(case.end_time, case.history_interval)
+    history = rows * (2 + probe_cols + wall_cols) * CSV_BYTES_PER_VALUE
+    each = checkpoint_bytes_per_element(dim, thermal, no_slip, real_bytes) * particles + CHECKPOINT_OVERHEAD_BYTES
+    kept = min(out.checkpoint_keep, _times(case.end_time, out.checkpoint_interval)) if out.checkpoint_interval else 0
+    return {"frames": n_frames, "frame_bytes": frame, "history_bytes": history, "checkpoints": kept,
+            "checkpoint_each_bytes": each, "total_bytes": n_frames * frame + history + kept * each}
+
+
 def info_numbers(cfg, backend_name: str, precision: str, particles: int, particles_exact: bool,
                  walls, reach: float, cache_dir=None) -> dict:
     """The derived numbers of a case (what ``taichi-sph info`` prints) for `particles`
@@ -208,6 +238,7 @@ def info_numbers(cfg, backend_name: str, precision: str, particles: int, particl
             "cells": cell_grid_bytes(int(np.prod(cells))),
             "walls": wall_field_bytes(reports.values(), cfg.case.dimension, real_bytes),
         },
+        "output": output_estimate(cfg, int(particles), real_bytes),
     }
 
 
