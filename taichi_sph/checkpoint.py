@@ -24,9 +24,9 @@ State providers
 ---------------
 Whatever carries state from one step to the next is a named *state provider*: an object with
 ``save() -> {name: np.ndarray}`` and ``restore({name: np.ndarray})``.  A Simulation registers
-its own (``clock``: time, steps, the next adaptive step; ``particles``: every element array;
-``stepper``: the step control's fields; ``walls``: poses, velocities and loads) in
-:attr:`taichi_sph.simulation.Simulation.state_providers`.  A part added later (inlets and
+its own (:mod:`taichi_sph.providers`: ``clock``: time, steps, the next adaptive step;
+``particles``: every element array; ``stepper``: the step control's fields; ``walls``: poses,
+velocities and loads) in :attr:`taichi_sph.simulation.Simulation.state_providers`.  A part added later (inlets and
 outlets with their bookkeeping, free bodies with their momentum, accumulating probes)
 registers one more with :meth:`~taichi_sph.simulation.Simulation.register_state`: checkpoints
 then carry it, and a restore refuses a checkpoint whose providers differ from the build's,
@@ -133,6 +133,16 @@ def read(path) -> tuple[dict, dict]:
                               f"version reads ({FORMAT_VERSION}); resume it with the version that wrote it "
                               f"({meta.get('package_version')})")
     return entries, meta
+
+
+def read_file_or_newest(path) -> tuple[Path, dict, dict, list[str]]:
+    """(file, arrays, meta, warnings) of a checkpoint file, or of a run directory's newest
+    usable checkpoint (:meth:`CheckpointStore.newest_valid`)."""
+    path = Path(path)
+    if path.is_dir():
+        return CheckpointStore(path).newest_valid()
+    arrays, meta = read(path)
+    return path, arrays, meta, []
 
 
 def split(arrays: dict) -> dict:

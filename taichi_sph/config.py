@@ -491,6 +491,23 @@ def absolute_paths(config) -> dict:
     return raw
 
 
+def first_difference(a, b, at: str = "") -> str | None:
+    """The first key (``section.key``, ``walls.#2.key``) where two raw cases differ, or None."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in [*a, *(k for k in b if k not in a)]:
+            found = first_difference(a.get(k), b.get(k), f"{at}.{k}" if at else k)
+            if found:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            found = first_difference(x, y, f"{at}.#{i + 1}")
+            if found:
+                return found
+        return None
+    return None if a == b else (at or "the case")
+
+
 def toml_value(v) -> str:
     """A Python value (bool, number, string, list, dict; numpy scalars too) as a TOML literal."""
     if isinstance(v, bool):

@@ -22,10 +22,10 @@ import numpy as np
 
 from . import __version__, backend, checkpoint, fields, plan, report
 from .builder import build
-from .checkpoint import FieldState
-from .config import absolute_paths, apply_overrides, load, loads, to_toml, toml_value, validate
+from .config import absolute_paths, apply_overrides, first_difference, load, loads, to_toml, toml_value, validate
 from .errors import CaseError, CheckpointError, SimulationError
 from .integrator import NO_PARTICLES
+from .providers import own_providers
 
 # keys that `set()` may change on a built simulation (no recompilation, no reallocation)
 RUNTIME_KEYS = {
@@ -66,7 +66,8 @@ class Simulation:
         self._reach = parts.reach
         self.warnings: list[str] = parts.warnings  # things the user should know; the CLI prints them
         self.state_providers: dict = {}  # name -> provider (taichi_sph.checkpoint): what a checkpoint holds
-        self._register_own_state(parts.stepper.midpoint)
+        for name, provider in own_providers(self).items():
+            self.register_state(name, provider)
         self.checkpoint_path = None  # the checkpoint this simulation was restored from (from_checkpoint)
         self.checkpoint_meta = None
         self.reset()
@@ -94,7 +95,7 @@ class Simulation:
         is a CaseError naming it); precision: None for the checkpoint's own (another is a
         CheckpointError).  The checkpoint's path and meta data are kept in
         :attr:`checkpoint_path` and :attr:`checkpoint_meta`."""
-        path, arrays, meta, notes = _read_checkpoint(path)
+        path, arrays, meta, notes = checkpoint.read_file_or_newest(path)
         if precision is not None and precision != meta["precision"]:
             raise CheckpointError(f"--precision {precision}: {path} was written in {meta['precision']}; "
                                   f"resume it in {meta['precision']}")
@@ -124,13 +125,13 @@ class Simulation:
         rebuilding: a file, or a run directory's newest usable checkpoint (see
         :meth:`from_checkpoint`).  CheckpointError naming the first key where the
         checkpoint's case differs from this simulation's."""
-        path, arrays, meta, notes = _read_checkpoint(path)
+        path, arrays, meta, notes = checkpoint.read_file_or_newest(path)
         if meta.get("precision") != backend.precision():
             raise CheckpointError(f"{path}: written in {meta.get('precision')}, this simulation runs in "
                                   f"{backend.precision()}")
         ours = to_toml(absolute_paths(self.config))
         if meta["case_toml"] != ours:
-            key = _first_difference(loads(meta["case_toml"], str(path), path.parent).raw,
+            key = first_difference(loads(meta["case_toml"], str(path), path.parent).raw,
                                     loads(ours, self.config.source, self.config.base_dir).raw)
             raise CheckpointError(f"{path}: a checkpoint of another case ({key} differs); build it with "
                                   f"Simulation.from_checkpoint")
@@ -264,21 +265,6 @@ class Simulation:
                                                                min(self._static_limit, NO_STATIC_LIMIT)))
 
     # --- checkpoints --------------------------------------------------------------------
-    def _register_own_state(self, midpoint) -> None:
-        st, stp = self.state, self.stepper
-        elements = {"x": st.x, "v": st.v, "a": st.a, "rho": st.rho, "drho": st.drho, "p": st.p, "id": st.id}
-        if self.thermal:
-            elements["T"] = st.T  # relative to Constants.t_ref [K]
-        self.register_state("clock", _Clock(self))
-        self.register_state("particles", FieldState({"n_active": st.n_active}, elements,
-                                                    count=lambda: int(st.n_active[None])))
-        # the step control: max|v|, max|a| of the last step and since the start (Mach), the
-        # half step of the last drift (load maps)
-        self.register_state("stepper", FieldState({"max_speed": stp.max_speed, "max_accel": stp.max_accel,
-                                                   "dt_out": stp.dt_out, "max_speed_seen": stp.max_speed_seen,
-                                                   "half_dt": midpoint.half_dt}))
-        self.register_state("walls", _WallState(self.walls, lambda: int(st.n_active[None])))
-
     def register_state(self, name: str, provider) -> None:
         """Add a state provider (``save() -> {name: array}``, ``restore(arrays)``) whose arrays
         every checkpoint carries under `name` (see :mod:`taichi_sph.checkpoint`)."""
@@ -454,70 +440,6 @@ class Simulation:
                                  self.wall_geometry, self._reach)
 
 
-def _read_checkpoint(path):
-    """(file, arrays, meta, warnings) of a checkpoint file, or of a run directory's newest usable one."""
-    path = Path(path)
-    if path.is_dir():
-        return checkpoint.CheckpointStore(path).newest_valid()
-    arrays, meta = checkpoint.read(path)
-    return path, arrays, meta, []
-
-
-def _first_difference(a, b, at: str = "") -> str | None:
-    """The first key (``section.key``, ``walls.#2.key``) where two raw cases differ."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        for k in [*a, *(k for k in b if k not in a)]:
-            found = _first_difference(a.get(k), b.get(k), f"{at}.{k}" if at else k)
-            if found:
-                return found
-        return None
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        for i, (x, y) in enumerate(zip(a, b)):
-            found = _first_difference(x, y, f"{at}.#{i + 1}")
-            if found:
-                return found
-        return None
-    return None if a == b else (at or "the case")
-
 
 def _runtime_key_list() -> str:
     return ", ".join(sorted(f"{s}.{k}" for s, k in RUNTIME_KEYS))
-
-
-class _Clock:
-    """State provider of the host's clock: time [s], steps, the next adaptive step [s]."""
-
-    def __init__(self, sim):
-        self.sim = sim
-
-    def save(self) -> dict:
-        return {"time_s": np.float64(self.sim.time), "steps": np.int64(self.sim.steps),
-                "time_step_s": np.float64(self.sim._dt)}
-
-    def restore(self, arrays: dict) -> None:
-        for key in ("time_s", "steps", "time_step_s"):
-            if key not in arrays:
-                raise CheckpointError(f"'{key}': missing")
-        self.sim.time = float(arrays["time_s"])
-        self.sim.steps = int(arrays["steps"])
-        self.sim._dt = float(arrays["time_step_s"])
-
-
-class _WallState:
-    """State provider of the walls: the poses last sent to the device (rotation, translation,
-    velocity field, torque reference; a free body would add its momentum here), the loads of
-    the last step and each element's y+."""
-
-    def __init__(self, walls, count):
-        inter = walls.interaction
-        self.walls = walls
-        loads = {} if inter is None else {"loads": inter.loads, "max_rate": inter.max_rate}
-        elements = {"y_plus": inter.y_plus} if inter is not None and inter.no_slip else {}
-        self.fields = FieldState(loads, elements, count)
-
-    def save(self) -> dict:
-        return {**self.walls.pose_state(), **self.fields.save()}
-
-    def restore(self, arrays: dict) -> None:
-        self.walls.restore_pose_state(arrays)
-        self.fields.restore(arrays)

@@ -1,0 +1,80 @@
+"""The state providers of a Simulation's own parts (see :mod:`taichi_sph.checkpoint`): what
+the next step reads, and what the read-outs show, so that a restored simulation steps on
+bit for bit and reads out as it did.
+
+- ``clock``: the host's time [s], steps and the next adaptive step [s];
+- ``particles``: ``n_active`` and every element array in the current order: x [m],
+  v [m/s], a [m/s^2], rho [kg/m^3], drho [kg/(m^3 s)] (the rate at the last drift's
+  midpoint, which the next density predictor uses: re-evaluating it would change the run),
+  p [Pa], T - T_ref [K] (thermal model), id;
+- ``stepper``: max|v| [m/s] and max|a| [m/s^2] of the last step, the largest |v| since the
+  start (summary's Mach number), the last step's dt_out and half step [s] (load maps);
+- ``walls``: per wall the pose last sent to the device (rotation, translation, velocity
+  field, torque reference point: a free body's momentum will join them), the loads of the
+  last step, the largest wall-shear rate [1/s] and each element's y+.
+
+Not saved, because each step recomputes it before reading it: the neighbour grid, the
+midpoint densities, p/rho^2, dT/dt, the thin-wall samples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .checkpoint import FieldState
+from .errors import CheckpointError
+
+
+class Clock:
+    """The host's clock of a Simulation: time [s], steps, the next adaptive step [s]."""
+
+    KEYS = ("time_s", "steps", "time_step_s")
+
+    def __init__(self, sim):
+        self.sim = sim
+
+    def save(self) -> dict:
+        return {"time_s": np.float64(self.sim.time), "steps": np.int64(self.sim.steps),
+                "time_step_s": np.float64(self.sim._dt)}
+
+    def restore(self, arrays: dict) -> None:
+        for key in self.KEYS:
+            if key not in arrays:
+                raise CheckpointError(f"'{key}': missing")
+        self.sim.time = float(arrays["time_s"])
+        self.sim.steps = int(arrays["steps"])
+        self.sim._dt = float(arrays["time_step_s"])
+
+
+class WallState:
+    """The walls: poses on the device (:meth:`WallHost.pose_state`), loads, y+."""
+
+    def __init__(self, walls, count):
+        inter = walls.interaction
+        self.walls = walls
+        loads = {} if inter is None else {"loads": inter.loads, "max_rate": inter.max_rate}
+        elements = {"y_plus": inter.y_plus} if inter is not None and inter.no_slip else {}
+        self.fields = FieldState(loads, elements, count)
+
+    def save(self) -> dict:
+        return {**self.walls.pose_state(), **self.fields.save()}
+
+    def restore(self, arrays: dict) -> None:
+        self.walls.restore_pose_state(arrays)
+        self.fields.restore(arrays)
+
+
+def own_providers(sim) -> dict:
+    """{name: provider} of a Simulation's parts, in the order they are saved and restored."""
+    st, stp = sim.state, sim.stepper
+    count = lambda: int(st.n_active[None])  # noqa: E731
+    elements = {"x": st.x, "v": st.v, "a": st.a, "rho": st.rho, "drho": st.drho, "p": st.p, "id": st.id}
+    if sim.thermal:
+        elements["T"] = st.T
+    return {
+        "clock": Clock(sim),
+        "particles": FieldState({"n_active": st.n_active}, elements, count),
+        "stepper": FieldState({"max_speed": stp.max_speed, "max_accel": stp.max_accel, "dt_out": stp.dt_out,
+                               "max_speed_seen": stp.max_speed_seen, "half_dt": stp.midpoint.half_dt}),
+        "walls": WallState(sim.walls, count),
+    }
