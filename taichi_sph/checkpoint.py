@@ -167,15 +167,19 @@ class FieldState:
 
     fields: {name: field} saved whole (0-d counters, per-wall arrays, struct fields, whose
     members are saved as ``name.member``); elements: {name: field} saved up to the live
-    count ``count()`` [elements], which `fields` restores first (e.g. ``n_active``)."""
+    count ``count()`` [elements], which `fields` restores first (e.g. ``n_active``);
+    constants: {name: int} of the build (e.g. the element capacity), saved, and on restore
+    required to be the same (another value means the case builds differently now)."""
 
-    def __init__(self, fields: dict | None = None, elements: dict | None = None, count=None):
+    def __init__(self, fields: dict | None = None, elements: dict | None = None, count=None,
+                 constants: dict | None = None):
         self.fields = dict(fields or {})
         self.elements = dict(elements or {})
         self.count = count
+        self.constants = dict(constants or {})
 
     def save(self) -> dict:
-        out = {}
+        out = {name: np.int64(v) for name, v in self.constants.items()}
         for name, f in self.fields.items():
             a = f.to_numpy()
             if isinstance(a, dict):  # a struct field: one array per member
@@ -188,6 +192,10 @@ class FieldState:
         return out
 
     def restore(self, arrays: dict) -> None:
+        for name, value in self.constants.items():
+            if int(_get(name, arrays)) != value:
+                raise CheckpointError(f"'{name}': {int(arrays[name])} in the checkpoint, {value} in this build "
+                                      f"(does the case build differently now, e.g. a changed mesh file?)")
         for name, f in self.fields.items():
             current = f.to_numpy()
             if isinstance(current, dict):

@@ -3,7 +3,8 @@ the next step reads, and what the read-outs show, so that a restored simulation 
 bit for bit and reads out as it did.
 
 - ``clock``: the host's time [s], steps and the next adaptive step [s];
-- ``particles``: ``n_active`` and every element array in the current order: x [m],
+- ``particles``: the capacity [elements] (checked on restore), ``n_active`` and every
+  element array in the current order: x [m],
   v [m/s], a [m/s^2], rho [kg/m^3], drho [kg/(m^3 s)] (the rate at the last drift's
   midpoint, which the next density predictor uses: re-evaluating it would change the run),
   p [Pa], T - T_ref [K] (thermal model), id;
@@ -73,7 +74,7 @@ def own_providers(sim) -> dict:
         elements["T"] = st.T
     return {
         "clock": Clock(sim),
-        "particles": FieldState({"n_active": st.n_active}, elements, count),
+        "particles": FieldState({"n_active": st.n_active}, elements, count, constants={"capacity": st.capacity}),
         "stepper": FieldState({"max_speed": stp.max_speed, "max_accel": stp.max_accel, "dt_out": stp.dt_out,
                                "max_speed_seen": stp.max_speed_seen, "half_dt": stp.midpoint.half_dt}),
         "walls": WallState(sim.walls, count),

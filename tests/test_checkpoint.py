@@ -114,6 +114,17 @@ def test_a_failed_write_leaves_the_old_checkpoint_and_no_temporary(tmp_path, mon
     assert (tmp_path / "c.npz").read_bytes() == before and not list(tmp_path.glob("*.tmp"))
 
 
+def test_a_build_constant_must_match():
+    """The element capacity is saved and checked: a case that builds another number of
+    elements now (a changed mesh file) is refused, naming the constant."""
+    state = checkpoint.FieldState(constants={"capacity": 50})
+    saved = state.save()
+    assert saved == {"capacity": 50}
+    state.restore(saved)
+    with pytest.raises(CheckpointError, match="'capacity': 49 in the checkpoint, 50 in this build"):
+        state.restore({"capacity": np.int64(49)})
+
+
 def test_bytes_per_element():
     """x, v, a (D each), rho, drho, p (+T, +y+) in the real type and the i32 id."""
     assert checkpoint.bytes_per_element(2, False, False, 4) == 4 * 9 + 4

@@ -100,18 +100,22 @@ def test_info_estimates_the_output(case_file):
 
 # --- resume in place ------------------------------------------------------------------------------
 def test_resume_extends_a_finished_run(case_file, tmp_path):
-    """A run with checkpoints ends with one; --resume with a later --end-time goes on from it,
-    the frames, CSV rows and summary continuing where they stood."""
+    """A run with checkpoints ends with one; --resume with a later --end-time goes on from the
+    newest that reads back (here the one before the end: the newest is damaged), the frames,
+    CSV rows and summary continuing where it stood."""
     run = str(tmp_path / "run")
     code, _, err = _main(["run", case_file, "--arch", "cpu", "--quiet", "--out", run, "--set", COARSE,
                           "--set", "output.checkpoint_interval=0.004", "--end-time", "0.01"])
     assert code == 0, err
     first = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert first["last_checkpoint"]["time_s"] == 0.01 and first["frames"] == 2
+    older, newest = checkpoint.CheckpointStore(run).paths()
+    newest.write_bytes(newest.read_bytes()[:1000])  # damaged: the one before is used, with a warning
     code, _, err = _main(["run", "--resume", run, "--arch", "cpu", "--end-time", "0.02",
                           "--set", "output.checkpoint_keep=1"])
     assert code == 0, err
-    assert "resuming from" in err and "t = 0.01 s" in err
+    assert f"warning: {newest}: unreadable" in err and f"resuming from {older.name}" in err
+    assert f"resuming from {older}" in err
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["stopped"] == "end_time" and summary["frames"] == 3 and summary["steps"] > first["steps"]
     assert summary["wall_clock_s"] > first["wall_clock_s"]
