@@ -42,6 +42,7 @@ from .errors import OutputError
 from .fields import frame_arrays
 
 FRAME_PATTERN = "frame_{:06d}.vtp"
+_TEMPORARIES = ["*.tmp", "frames/*.tmp", "walls/*.tmp", "geometry/*.tmp"]  # left by a write a kill interrupted
 WALL_LAW_COLUMNS = ("heat", "shear", "u_tau", "y_plus")  # walls.csv, per wall, after the contacts
 _VTK_TYPES = {np.dtype("<f4"): "Float32", np.dtype("<f8"): "Float64",
               np.dtype("<i4"): "Int32", np.dtype("<i8"): "Int64"}
@@ -172,7 +173,7 @@ class RunRecorder:
         self.load_frames: list[tuple[float, str, int]] = []
         if resume is None:
             self._remove(["frames/frame_*.vtp", "particles.pvd", "walls/*.vtp", "walls.pvd", "geometry/*.vtp",
-                          "geometry/walls.json", "wall_poses.csv"])
+                          "geometry/walls.json", "wall_poses.csv", *_TEMPORARIES])
         else:
             self.frames = [(float(t), str(rel)) for t, rel in resume["frames"]]
             self.load_frames = [(float(t), str(rel), int(part)) for t, rel, part in resume["load_frames"]]
@@ -223,7 +224,7 @@ class RunRecorder:
             for f in self.out_dir.glob(pattern):
                 if f.relative_to(self.out_dir).as_posix() not in kept:
                     f.unlink()
-        self._remove(["*.tmp", "frames/*.tmp", "walls/*.tmp", "geometry/*.tmp"])
+        self._remove(_TEMPORARIES)
 
     def state(self) -> dict:
         """The bookkeeping a checkpoint keeps to resume these files: the frames and wall-load

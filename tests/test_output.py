@@ -205,6 +205,7 @@ def test_an_unexpected_error_is_raised_after_the_summary(run, sim, monkeypatch, 
 def test_frames_off_and_stale_frames_removed(run, sim, monkeypatch, tmp_path):
     (tmp_path / "frames").mkdir()
     (tmp_path / "frames" / "frame_000099.vtp").write_text("stale")
+    (tmp_path / "frames" / "frame_000100.vtp.tmp").write_text("half")  # a write a kill interrupted
     (tmp_path / "particles.pvd").write_text("stale")
     raw = copy.deepcopy(TINY_CASE)
     raw["output"] = {"frames": False}
