@@ -22,7 +22,8 @@ import numpy as np
 
 from . import __version__, backend, checkpoint, fields, plan, report
 from .builder import build
-from .config import absolute_paths, apply_overrides, first_difference, load, loads, to_toml, toml_value, validate
+from .config import (absolute_paths, apply_overrides, first_difference, load, loads, to_toml, toml_value, tomllib,
+                     validate)
 from .errors import CaseError, CheckpointError, SimulationError
 from .integrator import NO_PARTICLES
 from .providers import own_providers
@@ -94,7 +95,10 @@ class Simulation:
         overrides: ``section.key=value`` strings of :data:`RUNTIME_KEYS` only (any other key
         is a CaseError naming it); precision: None for the checkpoint's own (another is a
         CheckpointError).  The checkpoint's path and meta data are kept in
-        :attr:`checkpoint_path` and :attr:`checkpoint_meta`."""
+        :attr:`checkpoint_path` and :attr:`checkpoint_meta`.  The case is the checkpoint's:
+        a run directory's ``case.toml`` edited since is a warning naming the first key that
+        differs (it is not read)."""
+        run_dir = Path(path) if Path(path).is_dir() else None
         path, arrays, meta, notes = checkpoint.read_file_or_newest(path)
         if precision is not None and precision != meta["precision"]:
             raise CheckpointError(f"--precision {precision}: {path} was written in {meta['precision']}; "
@@ -114,6 +118,8 @@ class Simulation:
             raise CheckpointError(f"{path}: {exc}") from None
         if any(item.split(".", 1)[0].strip() not in _STEP_NEUTRAL_SECTIONS for item in overrides):
             sim._refresh_time_step()  # a changed sound speed, viscosity, ... changes the next step
+        if run_dir is not None and (edited := _edited_case(run_dir / "case.toml", meta["case_toml"])):
+            notes.append(edited)
         if meta.get("package_version") != __version__:
             notes.append(f"{path} was written by taichi-sph {meta.get('package_version')}, this is {__version__}")
         sim.warnings += notes
@@ -439,6 +445,19 @@ class Simulation:
         return plan.info_numbers(self.config, self.backend, backend.precision(), self.n_initial, True,
                                  self.wall_geometry, self._reach)
 
+
+
+def _edited_case(case_file: Path, case_toml: str) -> str | None:
+    """A warning when a run directory's case.toml is not the case of its checkpoint (`case_toml`)."""
+    try:
+        raw = tomllib.loads(case_file.read_text())
+    except (OSError, ValueError):  # missing or not TOML: nothing to compare
+        return None
+    key = first_difference(raw, tomllib.loads(case_toml))
+    if key is None:
+        return None
+    return (f"{case_file}: {key} differs from the case in the checkpoint, which is the one resumed (change what "
+            f"Simulation.set allows with --set)")
 
 
 def _runtime_key_list() -> str:

@@ -110,11 +110,15 @@ def test_resume_extends_a_finished_run(case_file, tmp_path):
     assert first["last_checkpoint"]["time_s"] == 0.01 and first["frames"] == 2
     older, newest = checkpoint.CheckpointStore(run).paths()
     newest.write_bytes(newest.read_bytes()[:1000])  # damaged: the one before is used, with a warning
+    case_toml = tmp_path / "run" / "case.toml"
+    case_toml.write_text(case_toml.read_text().replace("viscosity = 0.001", "viscosity = 0.002"))  # not read
     code, _, err = _main(["run", "--resume", run, "--arch", "cpu", "--end-time", "0.02",
                           "--set", "output.checkpoint_keep=1"])
     assert code == 0, err
     assert f"warning: {newest}: unreadable" in err and f"resuming from {older.name}" in err
     assert f"resuming from {older}" in err
+    assert f"warning: {case_toml}: fluid.viscosity differs from the case in the checkpoint" in err
+    assert "viscosity = 0.001" in case_toml.read_text()  # rewritten: the case as run
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["stopped"] == "end_time" and summary["frames"] == 3 and summary["steps"] > first["steps"]
     assert summary["wall_clock_s"] > first["wall_clock_s"]
