@@ -9,7 +9,7 @@ output modules (and ``taichi-sph schema``) load quickly.
 from .config import load, validate  # noqa: F401
 from .errors import CaseError  # noqa: F401
 
-__version__ = "0.1.0"
+from ._version import __version__  # noqa: F401
 
 
 def __getattr__(name):

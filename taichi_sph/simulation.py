@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, backend, checkpoint, fields, plan, report
+from . import backend, checkpoint, fields, plan, report
+from ._version import __version__
 from .builder import build
 from .config import (absolute_paths, apply_overrides, first_difference, load, loads, to_toml, toml_value, tomllib,
                      validate)

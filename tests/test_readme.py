@@ -17,3 +17,12 @@ def test_readme_test_command_is_what_ci_runs():
     assert "python3 -m pytest -q" in README.read_text()
     assert ci.strip().splitlines()[-1] == "python3 -m pytest -q"
 
+
+
+def test_package_version_is_pyprojects():
+    import re
+
+    from taichi_sph import __version__
+
+    text = (README.parent / "pyproject.toml").read_text()
+    assert re.search(r'^version = "([^"]+)"', text, re.M).group(1) == __version__
