@@ -17,11 +17,11 @@ from .integrator import Midpoint, Stepper
 from .kernels import SmoothingKernel
 from .neighbors import CellGrid
 from .parameters import Constants, Parameters
-from .plan import check_element_count, check_wall_memory, constants_of, contact_reach, kernel_of, wall_input_errors
+from .plan import constants_of, prepared_walls
 from .probes import ProbeSet
 from .seeding import seed
 from .state import ParticleState
-from .walls.build import prepare_walls, voxelise_walls
+from .walls.build import voxelise_walls
 from .walls.cutting import ThinWalls
 from .walls.field import WallSet
 from .walls.host import WallHost
@@ -66,12 +66,7 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
     """All parts of a run of the validated case `cfg` (see Simulation for the arguments)."""
     dim = cfg.case.dimension
     warnings: list[str] = []
-    kernel = kernel_of(cfg)
-    reach = contact_reach(cfg, kernel)
-    with wall_input_errors():
-        geometry = prepare_walls(cfg, reach, warnings)
-    check_element_count(cfg, geometry)
-    check_wall_memory(cfg, geometry)
+    kernel, reach, geometry = prepared_walls(cfg, warnings)
 
     arch_name = backend.init(arch, precision)
     real = backend.real_dtype()

@@ -180,9 +180,7 @@ def format_info(info: dict, end_time: float) -> str:
     rows = [
         ("case", f"{d.pop('case')} ({d.pop('dimension')}D), backend {d.pop('backend')}, "
                  f"precision {d.pop('precision')}"),
-        ("particles", f"{d.pop('particles')}" + ("" if d.pop("particles_exact", True) else
-                                                  " (mesh walls from exact triangle distances: the run's "
-                                                  "voxelised field may keep a few more or fewer)")),
+        ("particles", f"{d.pop('particles')}" + (f" ({note})" if (note := d.pop("particles_note", None)) else "")),
         ("element size", f"{d.pop('element_size_m'):.6g} m, mass {d.pop('element_mass_kg'):.6g} "
                          f"{'kg/m (per m depth)' if per_depth else 'kg'}"),
         ("kernel", f"{d.pop('kernel')}, h = {d.pop('smoothing_length_m'):.6g} m, "

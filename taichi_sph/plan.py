@@ -83,49 +83,43 @@ def rest_limits(cfg, consts) -> dict:
                             cfg.method.time_step_factor, 0.0, float(np.linalg.norm(fl.gravity)), cfg.walls)
 
 
-def field_report(wall, reach: float, cache_dir=None) -> dict:
-    """The size of a wall's distance fields: from its grids once built, else from the
-    cache, else estimated (band_estimate).  Keys: stored_nodes (grid nodes in stored
-    bricks), grid_nodes, node_slots (memory, bricks padded), bricks, source, seconds."""
-    if getattr(wall, "plan_report", None) is not None:
-        return wall.plan_report
-    t0 = time.perf_counter()
+def read_cached_fields(walls, reach: float, cache_dir) -> None:
+    """Give every mesh surface not voxelised yet the field an earlier run cached for its grid
+    (seeding and field_report then use it, as a run would); builds nothing."""
+    for w in walls:
+        band = band_width(w.config, reach)
+        for s in w.surfaces:
+            if isinstance(s.shape, geo.TriangleMesh) and s.grid is None:
+                s.grid = cached_mesh_grid(s.shape, s.lo, s.hi, w.config.voxel_size, band, cache_dir)
+                s.cached = s.grid is not None
+
+
+def field_report(wall, reach: float) -> dict:
+    """The size of a wall's distance fields: from its grids (built or read from the cache),
+    else estimated (band_estimate).  Keys: stored_nodes (grid nodes in stored bricks),
+    grid_nodes, node_slots (memory, bricks padded), bricks, source, seconds, estimated."""
     if all(s.grid is not None for s in wall.surfaces):
         rep = wall.field_report()
         grids = [s.grid for s in wall.surfaces]
         rep.update(node_slots=int(sum(g.n_nodes for g in grids)), bricks=int(sum(len(g.slot) for g in grids)),
                    estimated=False)
         return rep
+    t0 = time.perf_counter()
     band = band_width(wall.config, reach)
-    voxel = wall.config.voxel_size
     out = {"stored_nodes": 0, "grid_nodes": 0, "node_slots": 0, "bricks": 0}
     sources = set()
     for s in wall.surfaces:
-        grid = None
-        if isinstance(s.shape, geo.TriangleMesh):
-            grid = cached_mesh_grid(s.shape, s.lo, s.hi, voxel, band, cache_dir)
-            if grid is not None:
-                s.grid, s.cached = grid, True
-        if grid is not None:
-            part = {"stored_nodes": grid.n_band_nodes, "grid_nodes": grid.n_grid_nodes, "node_slots": grid.n_nodes,
-                    "bricks": len(grid.slot)}
-            sources.add("cache")
+        shape = s.shape
+        if isinstance(shape, geo.TriangleMesh):
+            shape = geo.TriangleMesh(shape.vertices, shape.faces, closed=False)  # unsigned: no winding numbers
+            sources.add("mesh not voxelised yet, band estimated")
         else:
-            if isinstance(s.shape, geo.TriangleMesh):
-                open_mesh = geo.TriangleMesh(s.shape.vertices, s.shape.faces, closed=False)  # no winding numbers
-                distance = lambda pts, sh=open_mesh: sh.closest(pts)[1]  # noqa: E731
-                sources.add("mesh not voxelised yet, band estimated")
-            else:
-                distance = lambda pts, sh=s.shape: sh.closest(pts)[1]  # noqa: E731
-                sources.add("exact primitive, band estimated")
-            est = band_estimate(distance, s.lo, s.hi, voxel, band)
-            part = {"stored_nodes": est["band_nodes"], "grid_nodes": est["grid_nodes"],
-                    "node_slots": est["node_slots"], "bricks": est["bricks"]}
-        for k in out:
-            out[k] += int(part[k])
-    out.update(source=", ".join(sorted(sources)), seconds=time.perf_counter() - t0,
-               estimated=any("estimated" in x for x in sources))
-    wall.plan_report = out  # a wall not built yet: estimated once
+            sources.add("exact primitive, band estimated")
+        est = band_estimate(lambda pts, sh=shape: sh.closest(pts)[1], s.lo, s.hi, wall.config.voxel_size, band)
+        for k, e in (("stored_nodes", "band_nodes"), ("grid_nodes", "grid_nodes"), ("node_slots", "node_slots"),
+                     ("bricks", "bricks")):
+            out[k] += int(est[e])
+    out.update(source=", ".join(sorted(sources)), seconds=time.perf_counter() - t0, estimated=True)
     return out
 
 
@@ -201,8 +195,8 @@ def output_estimate(cfg, particles: int, real_bytes: int) -> dict:
             "checkpoint_each_bytes": each, "total_bytes": n_frames * frame + history + kept * each}
 
 
-def info_numbers(cfg, backend_name: str, precision: str, particles: int, particles_exact: bool,
-                 walls, reach: float, cache_dir=None) -> dict:
+def info_numbers(cfg, backend_name: str, precision: str, particles: int, particles_note: str | None,
+                 walls, reach: float) -> dict:
     """The derived numbers of a case (what ``taichi-sph info`` prints) for `particles`
     elements and the prepared `walls` (built or not)."""
     kernel = kernel_of(cfg)
@@ -211,14 +205,14 @@ def info_numbers(cfg, backend_name: str, precision: str, particles: int, particl
     lim = rest_limits(cfg, consts)
     cells = cell_counts(cfg.domain.min, cfg.domain.max, kernel.radius)
     per_particle = particle_bytes(cfg.case.dimension, consts.thermal, real_bytes) + GRID_BYTES_PER_PARTICLE
-    reports = {w.name: field_report(w, reach, cache_dir) for w in walls}
+    reports = {w.name: field_report(w, reach) for w in walls}
     return {
         "case": cfg.case.name,
         "dimension": cfg.case.dimension,
         "backend": backend_name,
         "precision": precision,
         "particles": int(particles),
-        "particles_exact": bool(particles_exact),
+        "particles_note": particles_note,  # how the count was found when not as the run seeds
         "element_size_m": cfg.method.element_size,
         "element_mass_kg": consts.mass,
         "kernel": cfg.method.kernel,
@@ -242,43 +236,45 @@ def info_numbers(cfg, backend_name: str, precision: str, particles: int, particl
     }
 
 
-def case_info(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None) -> tuple[dict, list[str]]:
-    """(info numbers, warnings) of the validated case `cfg` without building it: the
-    checks of a build that need no Taichi run (geometry, memory, seeding) and raise
-    CaseError as a build would."""
-    from . import backend
-
-    warnings: list[str] = []
+def prepared_walls(cfg, warnings: list):
+    """(kernel, contact reach [m], walls): the case's walls read and checked, and the memory
+    checks of a build, all before Taichi allocates anything (a build and info share them)."""
     kernel = kernel_of(cfg)
     reach = contact_reach(cfg, kernel)
     with wall_input_errors():
         walls = prepare_walls(cfg, reach, warnings)
     check_element_count(cfg, walls)
     check_wall_memory(cfg, walls)
-    cache = default_cache_dir() if wall_cache is None else wall_cache
-    for w in walls:  # cached mesh fields are read: seeding then samples them, as a run would
-        field_report(w, reach, cache)
-    exact = True
-    for w in walls:
-        for s in w.surfaces:
-            if isinstance(s.shape, geo.TriangleMesh) and s.grid is None:
-                exact = False  # exact distances to the triangles instead of the field the run samples
-    pairs = _mesh_pairs(cfg, walls)
-    if pairs > EXACT_PAIR_LIMIT:
-        unmeasured = [w for w in walls if any(isinstance(s.shape, geo.TriangleMesh) and s.grid is None
-                                              for s in w.surfaces)]
-        warnings.append(f"{cfg.source}: the elements inside the mesh walls "
-                        f"{', '.join(repr(w.name) for w in unmeasured)} are not subtracted (too many to measure "
-                        f"without the voxelised field; run once to cache it): the count is an upper bound")
-        walls_for_seed = [w for w in walls if w not in unmeasured]
-    else:
-        walls_for_seed = walls
-    x0 = seed(cfg, walls_for_seed, warnings)[0]
+    return kernel, reach, walls
+
+
+def case_info(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None) -> tuple[dict, list[str]]:
+    """(info numbers, warnings) of the validated case `cfg` without building it: the
+    checks of a build that need no Taichi run (geometry, memory, seeding) and raise
+    CaseError as a build would."""
+    from . import backend
     from .report import case_warnings
 
+    warnings: list[str] = []
+    kernel, reach, walls = prepared_walls(cfg, warnings)
+    read_cached_fields(walls, reach, default_cache_dir() if wall_cache is None else wall_cache)
+    unbuilt = [w for w in walls if any(isinstance(s.shape, geo.TriangleMesh) and s.grid is None
+                                       for s in w.surfaces)]
+    note = None
+    if unbuilt and _mesh_pairs(cfg, walls) > EXACT_PAIR_LIMIT:
+        warnings.append(f"{cfg.source}: the elements inside the mesh walls "
+                        f"{', '.join(repr(w.name) for w in unbuilt)} are not subtracted (too many to measure "
+                        f"without the voxelised field; run once to cache it): the count is an upper bound")
+        note = "an upper bound: the elements inside the mesh walls not voxelised yet are not subtracted"
+        walls_for_seed = [w for w in walls if w not in unbuilt]
+    else:
+        if unbuilt:
+            note = ("mesh walls from exact triangle distances: the run's voxelised field may keep a few "
+                    "more or fewer")
+        walls_for_seed = walls
+    x0 = seed(cfg, walls_for_seed, warnings)[0]
     warnings += case_warnings(cfg, rest_limits(cfg, constants_of(cfg, kernel, lattice_moment=False)))
-    info = info_numbers(cfg, backend.resolve(arch), precision, len(x0), exact and pairs <= EXACT_PAIR_LIMIT,
-                        walls, reach, cache)
+    info = info_numbers(cfg, backend.resolve(arch), precision, len(x0), note, walls, reach)
     return info, warnings
 
 

@@ -443,7 +443,7 @@ class Simulation:
 
     def info(self) -> dict:
         """Derived numbers of the case (what `taichi-sph info` prints), see :mod:`.plan`."""
-        return plan.info_numbers(self.config, self.backend, backend.precision(), self.n_initial, True,
+        return plan.info_numbers(self.config, self.backend, backend.precision(), self.n_initial, None,
                                  self.wall_geometry, self._reach)
 
 

@@ -52,3 +52,17 @@ def test_band_estimate_bounds_the_voxelised_band(shape):
     assert est["grid_nodes"] == grid.n_grid_nodes and est["bricks"] == len(grid.slot)
     assert grid.n_band_nodes <= est["band_nodes"] <= BAND_ESTIMATE_TOL * grid.n_band_nodes
     assert grid.n_band_nodes <= min(grid.n_grid_nodes, grid.n_nodes)  # padding past the grid not counted
+
+
+def test_a_mesh_too_big_to_measure_gives_an_upper_bound(tmp_path, monkeypatch):
+    """Past the pair limit the funnel mesh's elements are not subtracted: the count is the
+    lattice's, said so in the particles line and in a warning; under it, the exact count."""
+    import taichi_sph.plan as plan
+
+    cfg = load(ROOT / "cases" / "funnel_3d.toml")
+    info, notes = case_info(cfg, arch="cpu", wall_cache=tmp_path)
+    assert info["particles"] == ELEMENTS["funnel_3d"] and "exact triangle distances" in info["particles_note"]
+    monkeypatch.setattr(plan, "EXACT_PAIR_LIMIT", 0)
+    bound, notes = case_info(cfg, arch="cpu", wall_cache=tmp_path)
+    assert bound["particles"] >= info["particles"] and bound["particles_note"].startswith("an upper bound")
+    assert any("the count is an upper bound" in n for n in notes)

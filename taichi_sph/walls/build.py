@@ -60,7 +60,6 @@ class Wall:
     mesh: object = None  # geo.TriangleMesh (3D mesh walls)
     chains: list = field(default_factory=list)  # 2D: [(points (K, 2), closed)] of the wall's outline
     build_seconds: float = 0.0  # time to voxelise (or read from the cache)
-    plan_report: dict | None = None  # the field size estimated before voxelising (taichi_sph.plan)
 
     def field_report(self) -> dict:
         """Stored and dense node counts of the wall's grids, and how they were made."""
