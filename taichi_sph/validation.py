@@ -500,7 +500,7 @@ def _dam_break(run_dir: Path, case, data: Path) -> Report:
              "the experiment's gate took time to open; compared after the shift"),
         info("time shift dT (gate-opening delay)", r["shift"], f"{r['shift']:.3f}",
              f"the best fit in 0 .. {MAX_SHIFT:g}"),
-        max_error(f"front Z(T) shifted by dT, max error", r["max_rel_error"], FRONT_TOL),
+        max_error("front Z(T) shifted by dT, max error", r["max_rel_error"], FRONT_TOL),
         max_error("front speed dZ/dT vs experiment", r["speed_rel_error"], FRONT_SPEED_TOL),
     ]
     return rep
