@@ -75,6 +75,17 @@ def figure():
     return fig, ax
 
 
+def finish(fig, ax, out: Path, name: str, xlabel: str, ylabel: str, title: str, legend_loc: str | None = None,
+           title_size: int = 9) -> None:
+    """Axis labels, title, legend, grid, then save as validation_<name>.png (one-axis plots)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=title_size)
+    ax.legend(fontsize=8, **({"loc": legend_loc} if legend_loc else {}))
+    ax.grid(alpha=0.3)
+    save(fig, out, name)
+
+
 def save(fig, out: Path, name: str, tight: bool = True) -> None:
     if tight:
         fig.tight_layout()
@@ -108,13 +119,10 @@ def plot_dam_break(run_dir: Path, report, out: Path) -> None:
                                                                          f"{V.FIT_RANGE[1]:g}")
     ax.set_xlim(0, 4.2)
     ax.set_ylim(0.8, 6)
-    ax.set_xlabel("T = t sqrt(2 g / a)")
-    ax.set_ylabel("Z = x_front / a")
-    ax.set_title(f"2D dam break, s0 = a/{width / case.method.element_size:.0f}: surge front; speed dZ/dT "
-                 f"{r['speed_sim']:.3f} vs {r['speed_exp']:.3f} ({100 * r['speed_rel_error']:.1f} %)", fontsize=9)
-    ax.legend(fontsize=8, loc="upper left")
-    ax.grid(alpha=0.3)
-    save(fig, out, "dam_break")
+    finish(fig, ax, out, "dam_break", "T = t sqrt(2 g / a)", "Z = x_front / a",
+           f"2D dam break, s0 = a/{width / case.method.element_size:.0f}: surge front; speed dZ/dT "
+           f"{r['speed_sim']:.3f} vs {r['speed_exp']:.3f} ({100 * r['speed_rel_error']:.1f} %)",
+           legend_loc="upper left")
 
 
 def plot_hydrostatic(run_dir: Path, report, out: Path) -> None:
@@ -209,14 +217,10 @@ def plot_startup(run_dir: Path, report, out: Path, kind: str) -> None:
         ax.plot(eta, u, "o", ms=3, color=c, mfc="none", label=f"t* = {ts:g}: max error {100 * err:.2f} %")
     unit = "u_max" if kind == "poiseuille" else "v0"
     ax.plot([], [], "-", color="k", lw=1, label="series (Morris et al. 1997)")
-    ax.set_xlabel("eta = y / L")
-    ax.set_ylabel(f"u / {unit}")
     title = "Poiseuille" if kind == "poiseuille" else "Couette"
-    ax.set_title(f"Start-up {title} flow, {gap / case.method.element_size:.0f} elements across: profiles at the "
-                 f"series' times (errors of {unit})", fontsize=9)
-    ax.legend(fontsize=8, loc="upper left" if kind == "couette" else "lower center")
-    ax.grid(alpha=0.3)
-    save(fig, out, kind)
+    finish(fig, ax, out, kind, "eta = y / L", f"u / {unit}",
+           f"Start-up {title} flow, {gap / case.method.element_size:.0f} elements across: profiles at the "
+           f"series' times (errors of {unit})", legend_loc="upper left" if kind == "couette" else "lower center")
 
 
 def plot_channel(run_dir: Path, report, out: Path) -> None:
@@ -234,14 +238,10 @@ def plot_channel(run_dir: Path, report, out: Path) -> None:
                                                                                f"elements within h_t)")
     ax.axvspan(*r["window"], color="tab:green", alpha=0.08, lw=0,
                label=f"averaged: mean u_tau {100 * (r['u_tau_over_exact'] - 1):+.2f} %")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("u_tau [m/s]")
     ax.set_ylim(0.0, 1.25 * exact)
-    ax.set_title(f"Turbulent channel from rest: Re_tau = {r['re_tau']:.0f}, y+ = {r['y_plus']:.1f}, "
-                 f"wall force / body force = {r['force_over_body']:.4f}", fontsize=9)
-    ax.legend(fontsize=8, loc="lower right")
-    ax.grid(alpha=0.3)
-    save(fig, out, "turbulent_channel")
+    finish(fig, ax, out, "turbulent_channel", "t [s]", "u_tau [m/s]",
+           f"Turbulent channel from rest: Re_tau = {r['re_tau']:.0f}, y+ = {r['y_plus']:.1f}, "
+           f"wall force / body force = {r['force_over_body']:.4f}", legend_loc="lower right")
 
 
 def plot_heated_plate(run_dir: Path, report, out: Path) -> None:
@@ -261,14 +261,10 @@ def plot_heated_plate(run_dir: Path, report, out: Path) -> None:
                 color="tab:red" if last else greys[k % 3], label=f"SPH elements, t = {t:g} s")
     ax.plot([0, gap * 1e3], [hot.temperature, cold.temperature], "-", color="k", lw=1,
             label="linear profile (steady conduction)")
-    ax.set_xlabel("distance from the hot plate [mm]")
-    ax.set_ylabel("T [K]")
-    ax.set_title(f"Heated plate, {gap / case.method.element_size:.0f} elements across: "
-                 f"{100 * r['profile_error']:.2f} % of dT from linear, heat {100 * (r['in_over_fourier'] - 1):+.2f} %"
-                 f" of Fourier", fontsize=9)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    save(fig, out, "heated_plate")
+    finish(fig, ax, out, "heated_plate", "distance from the hot plate [mm]", "T [K]",
+           f"Heated plate, {gap / case.method.element_size:.0f} elements across: "
+           f"{100 * r['profile_error']:.2f} % of dT from linear, heat {100 * (r['in_over_fourier'] - 1):+.2f} %"
+           f" of Fourier")
 
 
 def plot_heated_channel(run_dir: Path, report, out: Path) -> None:
@@ -286,12 +282,8 @@ def plot_heated_channel(run_dir: Path, report, out: Path) -> None:
     ax.plot(t, heat / 1e3, "-", color="k", lw=1, label="heat through the walls (walls.csv, trapezoid)")
     ax.plot(t_f, (e - e[0]) / 1e3, "o", color="tab:red", mfc="none",
             label=f"rise of sum m c_p T (frames): {100 * (report.result['rise_over_heat'] - 1):+.4f} %")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("energy [kJ per m depth]")
-    ax.set_title("Heated channel: energy balance of the turbulent thermal wall function", fontsize=10)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    save(fig, out, "heated_channel")
+    finish(fig, ax, out, "heated_channel", "t [s]", "energy [kJ per m depth]",
+           "Heated channel: energy balance of the turbulent thermal wall function", title_size=10)
 
 
 PLOTS = {
