@@ -10,14 +10,15 @@ end time) is reused instead (without it the runs go into a temporary directory).
 prints ``taichi-sph validate`` of each run (exit status 1 when a check failed) and draws
 docs/images/validation_*.png (640 x 420 px: dam_break, hydrostatic_tank, poiseuille, couette,
 turbulent_channel, heated_plate, heated_channel) against the references in cases/data/.
-Needs matplotlib (the ``docs`` extra: ``pip install -e ".[docs]"``).  The runs take 6 s to
+The plots are :mod:`taichi_sph.validation_plots`' (``taichi-sph validate RUN_DIR --plot``
+draws the same for one run; ``taichi-sph verify --full`` runs all the cases on a Dask cluster
+and writes them into its report).  The runs take 6 s to
 2.5 min each on two CPU cores, about 6 min together.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import subprocess
@@ -26,27 +27,15 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
-try:
-    import matplotlib
-
-    matplotlib.use("Agg")  # files only, no display
-    import matplotlib.pyplot as plt
-except ImportError:  # pragma: no cover
-    raise SystemExit('make_validation_plots.py needs matplotlib: pip install -e ".[docs]"') from None
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")  # as the CLI: no Taichi banner between the reports
 
 from taichi_sph import validation as V  # noqa: E402
-from taichi_sph.config import load  # noqa: E402
+from taichi_sph.validation_plots import plot_run  # noqa: E402
 
-DATA = ROOT / "cases" / "data"
 CASES = ("dam_break_2d", "hydrostatic_tank_2d", "poiseuille_2d", "couette_2d", "turbulent_channel_2d",
          "heated_plate_2d", "heated_channel_2d")
-SIZE, DPI = (6.4, 4.2), 100  # inches, dots per inch: 640 x 420 px
 
 
 def finished(run_dir: Path) -> bool:
@@ -63,238 +52,6 @@ def run(case: str, run_dir: Path, arch: str) -> None:
     start = time.perf_counter()
     subprocess.run(cmd, check=True, cwd=ROOT)
     print(f"  {time.perf_counter() - start:.0f} s", flush=True)
-
-
-def rows(path: Path) -> list[dict]:
-    with open(path) as f:
-        return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
-
-
-def figure():
-    fig, ax = plt.subplots(figsize=SIZE, dpi=DPI)
-    return fig, ax
-
-
-def finish(fig, ax, out: Path, name: str, xlabel: str, ylabel: str, title: str, legend_loc: str | None = None,
-           title_size: int = 9) -> None:
-    """Axis labels, title, legend, grid, then save as validation_<name>.png (one-axis plots)."""
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=title_size)
-    ax.legend(fontsize=8, **({"loc": legend_loc} if legend_loc else {}))
-    ax.grid(alpha=0.3)
-    save(fig, out, name)
-
-
-def save(fig, out: Path, name: str, tight: bool = True) -> None:
-    if tight:
-        fig.tight_layout()
-    path = out / f"validation_{name}.png"
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    print(f"  wrote {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path} ({path.stat().st_size // 1024} kB)")
-
-
-# --- one plot per case --------------------------------------------------------------------
-
-
-def plot_dam_break(run_dir: Path, report, out: Path) -> None:
-    case = load(run_dir / "case.toml")
-    block = case.fluid_blocks[0]
-    width, g = block.max[0] - block.min[0], float(np.linalg.norm(case.fluid.gravity))
-    t, z = V.dam_break_front(run_dir, width, g)
-    r = report.result
-    fig, ax = figure()
-    lines = (DATA / "martin_moyce_1952_surge_front_n2_2.csv").read_text().splitlines()
-    exp = list(csv.DictReader(ln for ln in lines if ln and not ln.startswith("#")))
-    for a_in, marker in (("1.125", "o"), ("2.25", "s")):
-        sel = [r for r in exp if r["a_in"] == a_in]
-        ax.plot([float(r["T"]) for r in sel], [float(r["Z"]) for r in sel], marker, color="k", mfc="none",
-                label=f"Martin & Moyce (1952), a = {a_in} in")
-    ax.plot(t, z, "--", color="tab:grey",
-            label=f"SPH, unshifted (max {100 * r['unshifted_max_rel_error']:.1f} %; the gate opens in 0 s)")
-    ax.plot(t + r["shift"], z, "-", color="tab:blue",
-            label=f"SPH, shifted by dT = {r['shift']:.2f} (max {100 * r['max_rel_error']:.1f} %)")
-    ax.axvspan(*V.FIT_RANGE, color="tab:blue", alpha=0.07, lw=0, label=f"compared: {V.FIT_RANGE[0]:g} < T < "
-                                                                         f"{V.FIT_RANGE[1]:g}")
-    ax.set_xlim(0, 4.2)
-    ax.set_ylim(0.8, 6)
-    finish(fig, ax, out, "dam_break", "T = t sqrt(2 g / a)", "Z = x_front / a",
-           f"2D dam break, s0 = a/{width / case.method.element_size:.0f}: surge front; speed dZ/dT "
-           f"{r['speed_sim']:.3f} vs {r['speed_exp']:.3f} ({100 * r['speed_rel_error']:.1f} %)",
-           legend_loc="upper left")
-
-
-def plot_hydrostatic(run_dir: Path, report, out: Path) -> None:
-    """p(z) and its deviation from rho g (H - z): the probes' means (the validated numbers), and
-    the elements of the central column |x - 0.5 m| < 0.1 m binned by z (bins of s0): the mean
-    over the settled frames and the range over those frames (the column still rings)."""
-    case = load(run_dir / "case.toml")
-    block = case.fluid_blocks[0]
-    rho, g, s0 = case.fluid.density, float(np.linalg.norm(case.fluid.gravity)), case.method.element_size
-    depth = block.max[1] - block.min[1]
-    scale = rho * g * depth
-    settle = V.SETTLED_FRACTION * case.case.end_time
-    centre = 0.5 * (block.min[0] + block.max[0])
-    edges = np.arange(0.0, depth + s0, s0)
-    per_frame = []  # deviation from rho g (H - z) of each element, binned, per frame [of rho g H]
-    for t, x, data in V._frame_data(run_dir, "pressure"):
-        if t > settle:
-            sel = np.abs(x[:, 0] - centre) < 0.1
-            dev = (data["pressure"][sel] - rho * g * (depth - x[sel, 1])) / scale
-            k = np.digitize(x[sel, 1], edges) - 1
-            per_frame.append([dev[k == b].mean() if np.any(k == b) else np.nan for b in range(len(edges) - 1)])
-    per_frame = 100 * np.array(per_frame)
-    zc = 0.5 * (edges[1:] + edges[:-1])
-    exact = rho * g * (depth - zc)
-    probes = report.result["probes"]
-    pz = np.array([p["z"] for p in probes.values()])
-    pp = np.array([p["p"] for p in probes.values()])
-    pe = 100 * np.array([p["error_of_rho_g_H"] for p in probes.values()])
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=SIZE, dpi=DPI, sharey=True, gridspec_kw={"width_ratios": [1, 1.3]})
-    zz = np.linspace(0, depth, 50)
-    a1.plot(rho * g * (depth - zz) / 1e3, zz, "--", color="k", lw=1, label="rho g (H - z)")
-    a1.plot((exact + scale * np.nanmean(per_frame, axis=0) / 100) / 1e3, zc, "-", color="tab:blue", lw=1.5,
-            label="elements (frames)")
-    a1.plot(pp / 1e3, pz, "o", color="tab:red", ms=7, mfc="none", mew=1.5, label="probes")
-    a1.set_xlabel("p [kPa]")
-    a1.set_ylabel("z [m]")
-    a1.legend(fontsize=8, loc="upper right")
-    a1.grid(alpha=0.3)
-    a2.axvspan(-100 * V.PRESSURE_TOL, 100 * V.PRESSURE_TOL, color="k", alpha=0.07, lw=0,
-               label=f"criterion +-{100 * V.PRESSURE_TOL:g} %")
-    a2.axvline(0.0, color="k", lw=1, ls="--")
-    a2.fill_betweenx(zc, np.nanmin(per_frame, axis=0), np.nanmax(per_frame, axis=0), color="tab:blue", alpha=0.2,
-                     lw=0, label=f"elements: range over {len(per_frame)} frames")
-    a2.plot(np.nanmean(per_frame, axis=0), zc, "-", color="tab:blue", lw=1.5,
-            label=f"|x - {centre:g}| < 0.1 m: mean of the frames")
-    a2.plot(pe, pz, "o", color="tab:red", ms=7, mfc="none", mew=1.5, label="probes: mean every 0.01 s")
-    # the probes at the frames' times only: the frames sample the ringing unevenly
-    hist = [h for h in rows(run_dir / "probes.csv") if h["time"] > settle]
-    frame_times = [t for t, _, _ in V._frame_data(run_dir) if t > settle]
-    at_frames = [h for h in hist if any(abs(h["time"] - t) < 1e-9 for t in frame_times)]
-    pf = [100 * (np.mean([h[name] for h in at_frames]) - rho * g * (depth - p["z"])) / scale
-          for name, p in probes.items()]
-    a2.plot(pf, pz, "x", color="tab:red", ms=7, mew=1.5, label="probes: mean at the frames' times")
-    a2.set_xlim(-3, 7)
-    a2.set_xlabel("(p - rho g (H - z)) / (rho g H) [%]")
-    fig.legend(*a2.get_legend_handles_labels(), fontsize=7, loc="lower center", ncol=3)
-    a2.grid(alpha=0.3)
-    fig.suptitle(f"Hydrostatic tank, H = {depth:g} m, s0 = {s0:g} m, t > {settle:g} s: probes within "
-                 f"{np.abs(pe).max():.2f} % of rho g H", fontsize=9)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    save(fig, out, "hydrostatic_tank", tight=False)
-
-
-def plot_startup(run_dir: Path, report, out: Path, kind: str) -> None:
-    case = load(run_dir / "case.toml")
-    r = report.result
-    series, series_file = V.STARTUP[kind][0], V.STARTUP[kind][1]
-    ref_times = sorted({row["t_star"] for row in V._read_rows(DATA / series_file)} - {float("inf")})
-    walls = {w.name: w for w in case.walls}
-    rest = next(w for w in case.walls if w.motion is None)
-    n = np.asarray(rest.normal, float) / np.linalg.norm(rest.normal)
-    nu = case.fluid.viscosity / case.fluid.density
-    gap, scale = r["gap"], r["scale"]
-    along = (np.asarray(case.fluid.gravity, float) if kind == "poiseuille"
-             else np.asarray(next(w for w in walls.values() if w.motion is not None).motion.velocity, float))
-    along = along / np.linalg.norm(along)
-    fig, ax = figure()
-    eta_fine = np.linspace(0, 1, 201)
-    colours = iter(["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"])
-    drawn = []
-    for t, x, data in V._frame_data(run_dir, "velocity"):
-        ts = nu * t / gap ** 2
-        match = [rt for rt in ref_times if abs(rt - ts) <= V.FRAME_TIME_TOL * rt]
-        if not match or match[0] in drawn:
-            continue
-        drawn.append(match[0])
-        c = next(colours)
-        eta = (x[:, : len(n)] - np.asarray(rest.point, float)) @ n / gap
-        u = data["velocity"][:, : len(n)] @ along / scale
-        err = float(np.max(np.abs(u - series(ts, eta))))
-        ax.plot(eta_fine, series(ts, eta_fine), "-", color=c, lw=1)
-        ax.plot(eta, u, "o", ms=3, color=c, mfc="none", label=f"t* = {ts:g}: max error {100 * err:.2f} %")
-    unit = "u_max" if kind == "poiseuille" else "v0"
-    ax.plot([], [], "-", color="k", lw=1, label="series (Morris et al. 1997)")
-    title = "Poiseuille" if kind == "poiseuille" else "Couette"
-    finish(fig, ax, out, kind, "eta = y / L", f"u / {unit}",
-           f"Start-up {title} flow, {gap / case.method.element_size:.0f} elements across: profiles at the "
-           f"series' times (errors of {unit})", legend_loc="upper left" if kind == "couette" else "lower center")
-
-
-def plot_channel(run_dir: Path, report, out: Path) -> None:
-    r = report.result
-    case = load(run_dir / "case.toml")
-    hist = rows(run_dir / "walls.csv")
-    t = np.array([h["time"] for h in hist])
-    exact = r["u_tau_exact"]
-    fig, ax = figure()
-    ax.axhspan(exact * (1 - V.CHANNEL_TOL), exact * (1 + V.CHANNEL_TOL), color="k", alpha=0.08, lw=0,
-               label=f"+-{100 * V.CHANNEL_TOL:g} %")
-    ax.axhline(exact, color="k", lw=1, label=f"sqrt(g delta) = {exact:.4f} m/s")
-    for w, c in zip((w.name for w in case.walls), ("tab:blue", "tab:orange")):
-        ax.plot(t, [h[f"{w}.u_tau"] for h in hist], "-", color=c, lw=1, label=f"u_tau, wall '{w}' (mean over the "
-                                                                               f"elements within h_t)")
-    ax.axvspan(*r["window"], color="tab:green", alpha=0.08, lw=0,
-               label=f"averaged: mean u_tau {100 * (r['u_tau_over_exact'] - 1):+.2f} %")
-    ax.set_ylim(0.0, 1.25 * exact)
-    finish(fig, ax, out, "turbulent_channel", "t [s]", "u_tau [m/s]",
-           f"Turbulent channel from rest: Re_tau = {r['re_tau']:.0f}, y+ = {r['y_plus']:.1f}, "
-           f"wall force / body force = {r['force_over_body']:.4f}", legend_loc="lower right")
-
-
-def plot_heated_plate(run_dir: Path, report, out: Path) -> None:
-    r = report.result
-    case = load(run_dir / "case.toml")
-    hot, cold = sorted((w for w in case.walls if w.temperature is not None), key=lambda w: -w.temperature)
-    n = np.asarray(hot.normal, float) / np.linalg.norm(hot.normal)
-    gap = abs(float(np.dot(np.asarray(cold.point, float) - np.asarray(hot.point, float), n)))
-    frames = list(V._frame_data(run_dir, "temperature"))
-    fig, ax = figure()
-    pick = [f for f in frames if f[0] in (20.0, 60.0, 140.0)] + [frames[-1]]
-    greys = ["0.75", "0.6", "0.45"]
-    for k, (t, x, data) in enumerate(pick):
-        y = (x[:, :2] - np.asarray(hot.point, float)) @ n
-        last = k == len(pick) - 1
-        ax.plot(y * 1e3, data["temperature"], "o", ms=3 if last else 2, mfc="none" if last else None,
-                color="tab:red" if last else greys[k % 3], label=f"SPH elements, t = {t:g} s")
-    ax.plot([0, gap * 1e3], [hot.temperature, cold.temperature], "-", color="k", lw=1,
-            label="linear profile (steady conduction)")
-    finish(fig, ax, out, "heated_plate", "distance from the hot plate [mm]", "T [K]",
-           f"Heated plate, {gap / case.method.element_size:.0f} elements across: "
-           f"{100 * r['profile_error']:.2f} % of dT from linear, heat {100 * (r['in_over_fourier'] - 1):+.2f} %"
-           f" of Fourier")
-
-
-def plot_heated_channel(run_dir: Path, report, out: Path) -> None:
-    case = load(run_dir / "case.toml")
-    frames = list(V._frame_data(run_dir, "temperature"))
-    mass = case.fluid.density * case.method.element_size ** case.case.dimension
-    t_f = np.array([f[0] for f in frames])
-    e = np.array([mass * case.fluid.specific_heat * float(np.sum(f[2]["temperature"].astype(float)))
-                  for f in frames])
-    hist = rows(run_dir / "walls.csv")
-    t = np.array([h["time"] for h in hist])
-    q = sum(np.array([h[f"{w.name}.heat"] for h in hist]) for w in case.walls)
-    heat = np.concatenate([[0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * np.diff(t))])
-    fig, ax = figure()
-    ax.plot(t, heat / 1e3, "-", color="k", lw=1, label="heat through the walls (walls.csv, trapezoid)")
-    ax.plot(t_f, (e - e[0]) / 1e3, "o", color="tab:red", mfc="none",
-            label=f"rise of sum m c_p T (frames): {100 * (report.result['rise_over_heat'] - 1):+.4f} %")
-    finish(fig, ax, out, "heated_channel", "t [s]", "energy [kJ per m depth]",
-           "Heated channel: energy balance of the turbulent thermal wall function", title_size=10)
-
-
-PLOTS = {
-    "dam_break_2d": plot_dam_break,
-    "hydrostatic_tank_2d": plot_hydrostatic,
-    "poiseuille_2d": lambda d, r, o: plot_startup(d, r, o, "poiseuille"),
-    "couette_2d": lambda d, r, o: plot_startup(d, r, o, "couette"),
-    "turbulent_channel_2d": plot_channel,
-    "heated_plate_2d": plot_heated_plate,
-    "heated_channel_2d": plot_heated_channel,
-}
 
 
 def main(argv=None) -> int:
@@ -319,7 +76,8 @@ def main(argv=None) -> int:
         report = V.evaluate(run_dir)
         print(report.text())
         status |= 0 if report.passed else 1
-        PLOTS[case](run_dir, report, args.out)
+        path = plot_run(run_dir, args.out / f"validation_{case.removesuffix('_2d')}.png", report)
+        print(f"  wrote {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path} ({path.stat().st_size // 1024} kB)")
     return status
 
 

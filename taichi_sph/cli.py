@@ -6,16 +6,21 @@
     taichi-sph run --resume RUN_DIR [--end-time T] [--set section.key=value]... [--arch ...]
                                     # on from the newest checkpoint, in place
     taichi-sph info CASE.toml [--arch ...] [--precision ...] [--set section.key=value]...
-    taichi-sph validate RUN_DIR           # checks with PASS/FAIL: exit 0 all passed, 1 one failed
+    taichi-sph validate RUN_DIR [--plot [FILE]]   # checks with PASS/FAIL: exit 0 all passed, 1 one failed
+    taichi-sph study STUDY.toml [--out DIR] [--workers N] [--scheduler ADDRESS] [--set ...]...
+    taichi-sph study --report STUDY_DIR   # rebuild results.csv and report.html from finished runs
+    taichi-sph verify [--quick|--full] [--out DIR] [--workers N] [--scheduler ADDRESS]
     taichi-sph render RUN_DIR [--field F] [--out FILE|DIR] [--fps N] [--size WxH] [--camera C]
                               [--clim LO,HI] [--frame N | --time T] [--walls-field pressure|shear] [--quiet]
     taichi-sph schema
 
 Exit status: 0 success; 2 bad input (the case file, an override or the command line, a
-run directory without a usable checkpoint), with one line ``taichi-sph: error: ...`` on
-stderr; 1 a run that failed (non-finite values, every particle lost, interrupted or
-terminated, a file that could not be written, any other error), with a one-line reason on
-stderr and the files written so far kept.
+run directory without a usable checkpoint, a study file), with one line ``taichi-sph:
+error: ...`` on stderr; 1 a run that failed (non-finite values, every particle lost,
+interrupted or terminated, a file that could not be written, any other error), with a
+one-line reason on stderr and the files written so far kept; for ``study``, a run of the
+study that failed (the others complete; each reason is in results.csv); for ``verify`` and
+``validate``, a check that failed.
 """
 
 from __future__ import annotations
@@ -81,7 +86,43 @@ def _parser() -> argparse.ArgumentParser:
                                                "check's criterion and PASS or FAIL; exit status 0 when all passed, "
                                                "1 when one failed, 2 for a run that cannot be compared")
     validate.add_argument("run_dir", metavar="RUN_DIR", help="output directory of a run")
+    validate.add_argument("--plot", nargs="?", const="", metavar="FILE",
+                          help="also draw the comparison against the reference data (default RUN_DIR/validation.png)")
     validate.set_defaults(func=_cmd_validate)
+
+    def cluster_args(p):
+        p.add_argument("--workers", type=int, metavar="N",
+                       help="run slots of the local Dask cluster, one worker process each (default: cores / 2, "
+                            "at least 1); Taichi gets cores / N threads per run")
+        p.add_argument("--scheduler", metavar="ADDRESS",
+                       help="a running dask.distributed scheduler (tcp://host:8786) instead of the local cluster; "
+                            "its workers need taichi-sph and must see the output directory")
+        p.add_argument("--arch", choices=("auto", "cpu", "gpu"), default="auto", help="Taichi backend of the runs")
+        p.add_argument("--precision", choices=("f32", "f64"), default="f32", help="real type of the runs")
+        p.add_argument("--quiet", action="store_true", help="no progress line and no summary")
+
+    study = sub.add_parser("study", help="many runs of a case on a Dask cluster (local by default), collected "
+                                         "into results.csv and report.html")
+    study.add_argument("study", metavar="STUDY.toml", nargs="?", help="study file (see the README's Studies)")
+    study.add_argument("--report", metavar="STUDY_DIR", help="rebuild results.csv and report.html of a study "
+                                                             "directory from its finished runs (runs nothing)")
+    study.add_argument("--out", metavar="DIR", help="study directory (default studies/<name>)")
+    study.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                       help="override a case value in every run (repeatable), after the study's own [study] set")
+    study.add_argument("--retry-failed", action="store_true",
+                       help="run again the runs that failed before (else a stored failure counts as complete)")
+    cluster_args(study)
+    study.set_defaults(func=_cmd_study)
+
+    verify = sub.add_parser("verify", help="run every shipped validation case on a Dask cluster and write a "
+                                           "report: each check's criterion, measured value and verdict, one plot "
+                                           "per comparison; exit 0 when all passed, 1 when one failed")
+    mode = verify.add_mutually_exclusive_group()
+    mode.add_argument("--quick", action="store_true", help="coarse or short versions (default): a few minutes")
+    mode.add_argument("--full", action="store_true", help="the shipped cases at their resolution")
+    verify.add_argument("--out", metavar="DIR", help="study directory (default studies/verify-quick or -full)")
+    cluster_args(verify)
+    verify.set_defaults(func=_cmd_verify)
 
     render = sub.add_parser("render", help="draw a finished run: a video, a GIF, PNGs or a still (offscreen)")
     render.add_argument("run_dir", metavar="RUN_DIR", help="output directory of a run")
@@ -320,7 +361,70 @@ def _cmd_validate(args) -> int:
     run_dir = Path(args.run_dir)
     if not (run_dir / "summary.json").is_file():
         raise CaseError(f"{run_dir}: not a run directory (no summary.json)")
-    return validate_main([str(run_dir)])
+    code = validate_main([str(run_dir)])
+    if args.plot is not None and code in (0, 1):
+        from .validation_plots import plot_run
+
+        print(plot_run(run_dir, args.plot or None))
+    return code
+
+
+def _study_summary(rows: list, out: Path) -> str:
+    done = sum(r["status"] == "done" for r in rows)
+    lines = [f"{done} of {len(rows)} runs done; results {out / 'results.csv'}, report {out / 'report.html'}"]
+    for r in rows:
+        if r["status"] != "done":
+            lines.append(f"  failed {r['run']}: {r['message']}")
+    return "\n".join(lines)
+
+
+def _cmd_study(args) -> int:
+    from . import study as st
+
+    if (args.study is None) == (args.report is None):
+        raise CaseError("study: expected STUDY.toml, or --report STUDY_DIR")
+    if args.report is not None:
+        print(st.rebuild_report(args.report))
+        return 0
+    spec = st.load_study(args.study, args.set)
+    out = Path(args.out) if args.out else Path("studies") / spec.name
+    if (why := _check_writable(out)) is not None:
+        _error(why)
+        return 1
+    progress = None if args.quiet else st.StudyProgress(spec.name)
+    rows = st.run_study(spec, out=out, workers=args.workers, scheduler=args.scheduler, arch=args.arch,
+                        precision=args.precision, retry_failed=args.retry_failed, progress=progress)
+    if not args.quiet:
+        print(_study_summary(rows, out))
+    if any(r["status"] != "done" for r in rows):
+        _error(f"{sum(r['status'] != 'done' for r in rows)} of {len(rows)} runs failed (reasons in "
+               f"{out / 'results.csv'})")
+        return 1
+    return 0
+
+
+def _cmd_verify(args) -> int:
+    from .study import StudyProgress
+    from .study.verify import run_verify
+
+    mode = "full" if args.full else "quick"
+    out = Path(args.out) if args.out else Path("studies") / f"verify-{mode}"
+    if (why := _check_writable(out)) is not None:
+        _error(why)
+        return 1
+    ok, results, report = run_verify(out, quick=not args.full, scheduler=args.scheduler, workers=args.workers,
+                                     arch=args.arch, precision=args.precision,
+                                     progress=None if args.quiet else StudyProgress(f"verify-{mode}"))
+    if not args.quiet:
+        for res in results:
+            checks = res.get("checks", [])
+            graded = [c for c in checks if c["verdict"] != "info"]
+            n_pass = sum(c["verdict"] == "PASS" for c in graded)
+            verdict = "PASS" if res["status"] == "done" and res.get("passed") else "FAIL"
+            why = "" if res["status"] == "done" else f" ({res['message']})"
+            print(f"  {res['name']:<22} {n_pass} of {len(graded)} checks passed   {verdict}{why}")
+        print(f"report {report}")
+    return 0 if ok else 1
 
 
 def _gui(sim, field: str, out: Path, quiet: bool = False) -> int:

@@ -1,0 +1,169 @@
+"""Dispatching runs on Dask distributed: a given client, a scheduler's address, or a
+``LocalCluster`` of single-threaded worker processes, one per run slot.
+
+Runs whose stored result is complete (:func:`taichi_sph.study.task.stored_result`) are not
+sent; the rest go to the workers as independent tasks (no retries: a run that kills its
+worker is recorded as failed), and each result is passed to `on_result` as it arrives, so
+the caller can write its table after every run.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import time
+from dataclasses import dataclass
+
+from ..errors import CaseError
+from .task import RunTask, execute, stored_result
+
+
+def default_workers() -> int:
+    """Run slots of a local cluster: one per two cores, at least one (a run's density and
+    force loops use two threads well; see the README's study timings)."""
+    return max(1, (os.cpu_count() or 1) // 2)
+
+
+@dataclass
+class Tally:
+    """Where a study stands, for the progress line."""
+
+    total: int
+    skipped: int = 0
+    done: int = 0
+    failed: int = 0
+    running: int = 0
+    started: float = 0.0  # perf_counter of the first dispatch
+    finished_here: int = 0  # runs finished in this session (for the ETA)
+
+    @property
+    def remaining(self) -> int:
+        return self.total - self.skipped - self.done - self.failed
+
+    def eta_s(self, now: float) -> float | None:
+        if not self.finished_here:
+            return None
+        return (now - self.started) / self.finished_here * self.remaining
+
+
+def _hms(s: float) -> str:
+    s = int(round(s))
+    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else (f"{s // 60}m{s % 60:02d}s" if s >= 60 else f"{s}s")
+
+
+class StudyProgress:
+    """One line for the study: runs done / failed / running / skipped and an ETA; redrawn on
+    a terminal, else printed when a run finishes."""
+
+    def __init__(self, label: str, stream=None):
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = self.stream.isatty()
+
+    def __call__(self, tally: Tally, final: bool = False) -> None:
+        eta = tally.eta_s(time.perf_counter())
+        parts = [f"{tally.done + tally.failed + tally.skipped}/{tally.total} runs", f"{tally.done} done",
+                 f"{tally.failed} failed", f"{tally.running} running"]
+        if tally.skipped:
+            parts.append(f"{tally.skipped} complete before")
+        if eta is not None and not final:
+            parts.append(f"ETA {_hms(eta)}")
+        line = f"study {self.label}: " + ", ".join(parts)
+        self.stream.write(("\r" + line + "\x1b[K" + ("\n" if final else "")) if self.tty else line + "\n")
+        self.stream.flush()
+
+
+def _client(client, scheduler: str | None, workers: int | None):
+    """(client, cluster to close or None, threads per run or None)."""
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:  # pragma: no cover - a dependency of the package
+        raise CaseError("studies need dask.distributed: pip install 'dask[distributed]'") from None
+    if client is not None:
+        return client, None, None, None
+    if scheduler is not None:
+        try:
+            c = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise CaseError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})") from None
+        return c, None, None, None
+    n = workers or default_workers()
+    if n < 1:
+        raise CaseError(f"--workers {n}: expected at least 1")
+    threads = max(1, (os.cpu_count() or 1) // n)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster, threads, n
+
+
+def run_tasks(tasks: list[RunTask], client=None, scheduler: str | None = None, workers: int | None = None,
+              retry_failed: bool = False, on_result=None, progress=None) -> list[dict]:
+    """Run every task not complete yet and return all results, in the order of `tasks`.
+
+    client: a ``dask.distributed.Client`` to use (kept open); else scheduler: the address
+    of a running scheduler (its workers must see the run directories and have this package);
+    else a LocalCluster of `workers` processes (default :func:`default_workers`) with one
+    thread each for Dask and cores / workers for Taichi.  retry_failed: run again the runs
+    whose stored result is a failure (else they count as complete).  on_result(result,
+    results): after each run (results so far, None for runs still to come); progress: a
+    callable(Tally, final=False), e.g. :class:`StudyProgress`.
+    """
+    results: list = [None] * len(tasks)
+    tally = Tally(len(tasks))
+    todo = []
+    for i, task in enumerate(tasks):
+        old = stored_result(task)
+        if old is not None and (old["status"] == "done" or not retry_failed):
+            old["skipped"] = True
+            results[i] = old
+            tally.skipped += 1
+        else:
+            todo.append(i)
+    if progress:
+        progress(tally)
+    if not todo:
+        if progress:
+            progress(tally, final=True)
+        return results
+    from dask.distributed import as_completed
+
+    client, cluster, threads, n_local = _client(client, scheduler, workers)
+    try:
+        slots = n_local or max(1, sum(client.nthreads().values()))
+        futures = {}
+        for i in todo:
+            task = tasks[i]
+            if threads is not None and task.threads is None:
+                task.threads = threads
+            futures[client.submit(execute, task, key=f"taichi-sph-{task.name}-{time.time_ns()}", pure=False,
+                                  retries=0)] = i
+        tally.started = time.perf_counter()
+        tally.running = min(slots, len(futures))
+        if progress:
+            progress(tally)
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                res = fut.result()
+            except Exception as exc:  # noqa: BLE001 - the worker died (KilledWorker) or could not run it
+                res = {"name": tasks[i].name, "params": tasks[i].params, "status": "failed",
+                       "message": f"the worker failed: {type(exc).__name__}: {exc}",
+                       "outputs": {c.name: None for c in tasks[i].collect}, "wall_clock_s": None,
+                       "run_dir": tasks[i].run_dir}
+            results[i] = res
+            tally.done += res["status"] == "done"
+            tally.failed += res["status"] != "done"
+            tally.finished_here += 1
+            tally.running = min(slots, tally.remaining)
+            if on_result:
+                on_result(res, results)
+            if progress:
+                progress(tally)
+    finally:
+        if cluster is not None:
+            client.close()
+            cluster.close()
+    if progress:
+        progress(tally, final=True)
+    return results

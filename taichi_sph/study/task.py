@@ -1,0 +1,144 @@
+"""One run of a study: what a worker is given (:class:`RunTask`) and does (:func:`execute`).
+
+A worker builds the case with the task's overrides, runs it with :func:`taichi_sph.runner.run_case`
+into the task's run directory (the usual files), collects the outputs and, for the
+verification study, validates the run and draws its plot.  The outcome is written to
+``RUN_DIR/study_result.json`` last, so a run directory without that file is unfinished
+(an interrupted study runs it again).  Nothing raises: a run that fails is a result with
+``status = "failed"`` and the reason in ``message``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from .spec import Collect
+
+RESULT_FILE = "study_result.json"
+
+
+@dataclass
+class RunTask:
+    """What one run needs; picklable (it travels to a Dask worker)."""
+
+    name: str  # the run's directory name under the study's runs/
+    case: str  # case file, absolute
+    overrides: list  # --set strings
+    run_dir: str  # absolute
+    params: dict = field(default_factory=dict)  # the varied keys' values (for the table)
+    collect: list = field(default_factory=list)  # Collect entries
+    validate: bool = False  # verification: evaluate the run and draw its plot
+    plot: str | None = None  # PNG path of the validation plot
+    arch: str = "cpu"
+    precision: str = "f32"
+    threads: int | None = None  # Taichi's CPU threads for this run (None: Taichi's default)
+
+    def identity(self) -> dict:
+        """What must match for a stored result to count as this run's."""
+        return {"case": self.case, "overrides": list(self.overrides), "arch": self.arch, "precision": self.precision,
+                "collect": [asdict(c) for c in self.collect], "validate": self.validate}
+
+
+def stored_result(task: RunTask) -> dict | None:
+    """The result a previous study wrote for exactly this run, or None."""
+    path = Path(task.run_dir) / RESULT_FILE
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if data.get("identity") != json.loads(json.dumps(task.identity())):
+        return None
+    return data
+
+
+def _write_result(task: RunTask, result: dict) -> None:
+    from ..output import atomic_write
+
+    data = {**result, "identity": task.identity()}
+    atomic_write(Path(task.run_dir) / RESULT_FILE, (json.dumps(data, indent=2) + "\n").encode())
+
+
+def _outcome(task: RunTask, status: str, message: str, start: float, outputs=None, **extra) -> dict:
+    return {"name": task.name, "params": task.params, "status": status, "message": message,
+            "outputs": outputs or {c.name: None for c in task.collect}, "wall_clock_s": time.perf_counter() - start,
+            "run_dir": task.run_dir, **extra}
+
+
+def execute(task: RunTask) -> dict:
+    """Run `task` to its end and return (and store) its result dict: name, params, status
+    ("done" or "failed"), message, outputs {name: value or None}, wall_clock_s, run_dir and,
+    for a validation run, checks (list of dicts), passed and plot."""
+    start = time.perf_counter()
+    os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
+    if task.threads:
+        os.environ["TAICHI_SPH_CPU_THREADS"] = str(task.threads)  # read by backend.init
+    run_dir = Path(task.run_dir)
+    if run_dir.exists():
+        shutil.rmtree(run_dir)  # an unfinished or outdated run: start it again from nothing
+    run_dir.mkdir(parents=True)
+    result = _run(task, run_dir, start)
+    try:
+        _write_result(task, result)
+    except Exception as exc:  # noqa: BLE001 - a full disk is this run's failure, not the study's
+        result = _outcome(task, "failed", f"could not write {RESULT_FILE}: {exc}", start)
+    return result
+
+
+def _run(task: RunTask, run_dir: Path, start: float) -> dict:
+    from ..config import load
+    from ..errors import CaseError
+
+    try:
+        config = load(task.case, task.overrides)
+    except CaseError as exc:
+        return _outcome(task, "failed", str(exc), start)
+    try:
+        from ..runner import run_case
+        from ..simulation import Simulation
+
+        with open(os.devnull, "w") as null, contextlib.redirect_stdout(null):
+            sim = Simulation(config, arch=task.arch, precision=task.precision)
+        summary = run_case(sim, run_dir)
+    except Exception as exc:  # noqa: BLE001 - the study goes on; the reason is the result
+        return _outcome(task, "failed", f"{type(exc).__name__}: {exc}", start)
+    if summary["stopped"] != "end_time":
+        return _outcome(task, "failed", f"run stopped ({summary['stopped']}): {summary['message']}", start)
+    return _finish(task, run_dir, start)
+
+
+def _finish(task: RunTask, run_dir: Path, start: float) -> dict:
+    from .collect import CollectError, collect
+
+    extra, validation_result = {}, None
+    if task.validate:
+        from ..validation import evaluate
+
+        try:
+            report = evaluate(run_dir)
+        except (ValueError, OSError, KeyError) as exc:
+            return _outcome(task, "failed", f"validation: {exc}", start)
+        validation_result = report.result
+        extra = {"checks": [{"name": c.name, "measured": c.measured, "criterion": c.criterion, "verdict": c.verdict,
+                             "value": c.value, "note": c.note} for c in report.checks],
+                 "passed": report.passed, "title": report.title, "report": report.text()}
+        if task.plot:
+            try:
+                from ..validation_plots import plot_run
+
+                extra["plot"] = str(plot_run(run_dir, task.plot, report))
+            except Exception as exc:  # noqa: BLE001 - a plot that fails is a failed verification
+                return _outcome(task, "failed", f"plot: {type(exc).__name__}: {exc}", start, **extra)
+    outputs = {}
+    for item in task.collect:
+        try:
+            outputs[item.name] = collect(run_dir, item if isinstance(item, Collect) else Collect(**item),
+                                         validation_result)
+        except CollectError as exc:
+            return _outcome(task, "failed", str(exc), start, **extra)
+    return _outcome(task, "done", "reached the end time", start, outputs, **extra)
