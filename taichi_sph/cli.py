@@ -97,6 +97,8 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--scheduler", metavar="ADDRESS",
                        help="a running dask.distributed scheduler (tcp://host:8786) instead of the local cluster; "
                             "its workers need taichi-sph and must see the output directory")
+        p.add_argument("--threads", type=int, metavar="N",
+                       help="Taichi's CPU threads per run (default: cores / workers on the local cluster)")
         p.add_argument("--arch", choices=("auto", "cpu", "gpu"), default="auto", help="Taichi backend of the runs")
         p.add_argument("--precision", choices=("f32", "f64"), default="f32", help="real type of the runs")
         p.add_argument("--quiet", action="store_true", help="no progress line and no summary")
@@ -378,6 +380,20 @@ def _study_summary(rows: list, out: Path) -> str:
     return "\n".join(lines)
 
 
+def _study_interrupted(out: Path) -> int:
+    """Ctrl-C in a study: the finished runs' results are on disk; the next call runs the rest."""
+    from .study.results import finished_results, read_plan
+
+    try:
+        done = sum(r is not None for r in finished_results(read_plan(out)[1]))
+        total = len(read_plan(out)[1])
+        what = f"{done} of {total} runs complete"
+    except (ValueError, OSError):
+        what = "the finished runs are kept"
+    _error(f"study interrupted: {what} in {out}; run the same command again to run the rest")
+    return 1
+
+
 def _cmd_study(args) -> int:
     from . import study as st
 
@@ -392,8 +408,12 @@ def _cmd_study(args) -> int:
         _error(why)
         return 1
     progress = None if args.quiet else st.StudyProgress(spec.name)
-    rows = st.run_study(spec, out=out, workers=args.workers, scheduler=args.scheduler, arch=args.arch,
-                        precision=args.precision, retry_failed=args.retry_failed, progress=progress)
+    try:
+        rows = st.run_study(spec, out=out, workers=args.workers, scheduler=args.scheduler, arch=args.arch,
+                            precision=args.precision, retry_failed=args.retry_failed, progress=progress,
+                            threads=args.threads)
+    except KeyboardInterrupt:
+        return _study_interrupted(out)
     if not args.quiet:
         print(_study_summary(rows, out))
     if any(r["status"] != "done" for r in rows):
@@ -412,9 +432,12 @@ def _cmd_verify(args) -> int:
     if (why := _check_writable(out)) is not None:
         _error(why)
         return 1
-    ok, results, report = run_verify(out, quick=not args.full, scheduler=args.scheduler, workers=args.workers,
-                                     arch=args.arch, precision=args.precision,
-                                     progress=None if args.quiet else StudyProgress(f"verify-{mode}"))
+    try:
+        ok, results, report = run_verify(out, quick=not args.full, scheduler=args.scheduler, workers=args.workers,
+                                         arch=args.arch, precision=args.precision, threads=args.threads,
+                                         progress=None if args.quiet else StudyProgress(f"verify-{mode}"))
+    except KeyboardInterrupt:
+        return _study_interrupted(out)
     if not args.quiet:
         for res in results:
             checks = res.get("checks", [])

@@ -33,7 +33,8 @@ def _run_name(i: int, point: dict) -> str:
     return f"{i:03d}_{label}" if label else f"{i:03d}"
 
 
-def study_tasks(study: Study, study_dir, arch: str = "auto", precision: str = "f32") -> list[RunTask]:
+def study_tasks(study: Study, study_dir, arch: str = "auto", precision: str = "f32",
+                threads: int | None = None) -> list[RunTask]:
     """The runs of `study`, their directories under ``study_dir/runs``."""
     runs = Path(study_dir).resolve() / "runs"
     tasks = []
@@ -41,7 +42,7 @@ def study_tasks(study: Study, study_dir, arch: str = "auto", precision: str = "f
         name = _run_name(i, point)
         tasks.append(RunTask(name=name, case=str(study.case), overrides=study.overrides(point),
                              run_dir=str(runs / name), params=point, collect=list(study.collect), arch=arch,
-                             precision=precision))
+                             precision=precision, threads=threads))
     return tasks
 
 
@@ -64,7 +65,7 @@ def _rows(meta, tasks, results) -> list[dict]:
 
 def run_study(spec, client=None, out=None, workers: int | None = None, scheduler: str | None = None,
               arch: str = "auto", precision: str = "f32", overrides=(), retry_failed: bool = False,
-              progress=None, report: bool = True) -> list[dict]:
+              progress=None, report: bool = True, threads: int | None = None) -> list[dict]:
     """Run a study and return one dict per run: ``run`` (its directory name), each varied key,
     each collected name (None where the run failed), ``status`` ("done" or "failed"),
     ``wall_clock_s``, ``message`` and ``run_dir``.
@@ -72,7 +73,8 @@ def run_study(spec, client=None, out=None, workers: int | None = None, scheduler
     spec: a study file path, a :class:`Study` or the parsed TOML dict.  client: a
     ``dask.distributed.Client`` (else `scheduler`'s address, else a LocalCluster of `workers`
     processes).  out: the study directory (default ``studies/<name>``): runs/, results.csv,
-    report.html.  overrides: --set strings for every run.  Runs complete from an earlier call
+    report.html.  overrides: --set strings for every run.  threads: Taichi's CPU threads per
+    run (default: cores / workers on a local cluster, Taichi's own default on a scheduler's).  Runs complete from an earlier call
     are not run again (failed ones neither, unless retry_failed).
     """
     if isinstance(spec, Study):
@@ -83,7 +85,7 @@ def run_study(spec, client=None, out=None, workers: int | None = None, scheduler
         study = load_study(spec, overrides)
     study_dir = Path(out) if out is not None else Path("studies") / study.name
     study_dir.mkdir(parents=True, exist_ok=True)
-    tasks = study_tasks(study, study_dir, arch, precision)
+    tasks = study_tasks(study, study_dir, arch, precision, threads)
     meta = _meta(study)
     write_plan(study_dir, meta, tasks)
 

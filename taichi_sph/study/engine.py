@@ -9,9 +9,12 @@ the caller can write its table after every run.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 
@@ -92,9 +95,37 @@ def _client(client, scheduler: str | None, workers: int | None):
     if n < 1:
         raise CaseError(f"--workers {n}: expected at least 1")
     threads = max(1, (os.cpu_count() or 1) // n)
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    # dashboard_address ":0": a free port (the scheduler serves HTTP even without the dashboard,
+    # on 8787 unless told: a second study on the machine would warn that it is taken).
+    # The worker processes start with SIGINT ignored (inherited): Ctrl-C at a terminal reaches
+    # the whole process group, and only this process should answer it (by closing the cluster)
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
     return Client(cluster), cluster, threads, n
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM (kill, a batch system's time limit) stops the study as Ctrl-C does: the cluster
+    is closed and the finished runs' results stay."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def run_tasks(tasks: list[RunTask], client=None, scheduler: str | None = None, workers: int | None = None,
@@ -120,12 +151,16 @@ def run_tasks(tasks: list[RunTask], client=None, scheduler: str | None = None, w
             tally.skipped += 1
         else:
             todo.append(i)
-    if progress:
-        progress(tally)
     if not todo:
         if progress:
             progress(tally, final=True)
         return results
+
+    with _sigterm_as_interrupt():
+        return _dispatch(tasks, todo, results, tally, client, scheduler, workers, on_result, progress)
+
+
+def _dispatch(tasks, todo, results, tally, client, scheduler, workers, on_result, progress) -> list:
     from dask.distributed import as_completed
 
     client, cluster, threads, n_local = _client(client, scheduler, workers)

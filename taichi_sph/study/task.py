@@ -5,7 +5,8 @@ into the task's run directory (the usual files), collects the outputs and, for t
 verification study, validates the run and draws its plot.  The outcome is written to
 ``RUN_DIR/study_result.json`` last, so a run directory without that file is unfinished
 (an interrupted study runs it again).  Nothing raises: a run that fails is a result with
-``status = "failed"`` and the reason in ``message``.
+``status = "failed"`` and the reason in ``message`` (stored, so that the next call of the
+study does not run it again), except a run stopped by SIGINT or SIGTERM: not stored.
 """
 
 from __future__ import annotations
@@ -83,6 +84,8 @@ def execute(task: RunTask) -> dict:
         shutil.rmtree(run_dir)  # an unfinished or outdated run: start it again from nothing
     run_dir.mkdir(parents=True)
     result = _run(task, run_dir, start)
+    if result.pop("unfinished", False):
+        return result  # stopped by a signal (Ctrl-C reaches the workers too): no result, run it next time
     try:
         _write_result(task, result)
     except Exception as exc:  # noqa: BLE001 - a full disk is this run's failure, not the study's
@@ -107,6 +110,9 @@ def _run(task: RunTask, run_dir: Path, start: float) -> dict:
         summary = run_case(sim, run_dir)
     except Exception as exc:  # noqa: BLE001 - the study goes on; the reason is the result
         return _outcome(task, "failed", f"{type(exc).__name__}: {exc}", start)
+    if summary["stopped"] in ("interrupted", "terminated"):
+        return _outcome(task, "failed", f"run stopped ({summary['stopped']}): {summary['message']}", start,
+                        unfinished=True)
     if summary["stopped"] != "end_time":
         return _outcome(task, "failed", f"run stopped ({summary['stopped']}): {summary['message']}", start)
     return _finish(task, run_dir, start)

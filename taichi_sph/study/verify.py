@@ -42,12 +42,12 @@ assert set(QUICK) == set(VALIDATION_CASES)
 
 
 def verify_tasks(study_dir, quick: bool = True, arch: str = "auto", precision: str = "f32",
-                 cases=None) -> list[RunTask]:
+                 cases=None, threads: int | None = None) -> list[RunTask]:
     study_dir = Path(study_dir).resolve()
     names = list(VALIDATION_CASES) if cases is None else list(cases)
     return [RunTask(name=n, case=str(CASES_DIR / f"{n}.toml"), overrides=list(QUICK[n]) if quick else [],
                     run_dir=str(study_dir / "runs" / n), validate=True, plot=str(study_dir / "plots" / f"{n}.png"),
-                    arch=arch, precision=precision) for n in names]
+                    arch=arch, precision=precision, threads=threads) for n in names]
 
 
 def write_checks(study_dir, tasks, results) -> Path:
@@ -68,11 +68,11 @@ def write_checks(study_dir, tasks, results) -> Path:
 
 
 def run_verify(out, quick: bool = True, client=None, scheduler=None, workers=None, arch: str = "auto",
-               precision: str = "f32", progress=None, cases=None) -> tuple[bool, list, Path]:
+               precision: str = "f32", progress=None, cases=None, threads: int | None = None) -> tuple[bool, list, Path]:
     """Run the verification study into `out`; (every case passed, results, report path)."""
     study_dir = Path(out)
     study_dir.mkdir(parents=True, exist_ok=True)
-    tasks = verify_tasks(study_dir, quick, arch, precision, cases)
+    tasks = verify_tasks(study_dir, quick, arch, precision, cases, threads)
     mode = "quick" if quick else "full"
     meta = {"kind": "verify", "name": f"verify-{mode}", "keys": [], "collect": [], "case": str(CASES_DIR),
             "title": f"taichi-sph verification ({mode})",
