@@ -92,8 +92,8 @@ def _parser() -> argparse.ArgumentParser:
 
     def cluster_args(p):
         p.add_argument("--workers", type=int, metavar="N",
-                       help="run slots of the local Dask cluster, one worker process each (default: cores / 2, "
-                            "at least 1); Taichi gets cores / N threads per run")
+                       help="run slots of the local Dask cluster, one worker process each (default: one per core); "
+                            "Taichi gets cores / N threads per run")
         p.add_argument("--scheduler", metavar="ADDRESS",
                        help="a running dask.distributed scheduler (tcp://host:8786) instead of the local cluster; "
                             "its workers need taichi-sph and must see the output directory")

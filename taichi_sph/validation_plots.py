@@ -154,6 +154,8 @@ def plot_hydrostatic(run_dir: Path, report, out: Path) -> None:
 
 
 def plot_startup(run_dir: Path, report, out: Path, kind: str) -> None:
+    """Left: the element profiles at the series' times against the series; right: the
+    centreline history (the compared times) against startup_centreline_history.csv."""
     case = load(run_dir / "case.toml")
     r = report.result
     series, series_file = V.STARTUP[kind][0], V.STARTUP[kind][1]
@@ -166,7 +168,7 @@ def plot_startup(run_dir: Path, report, out: Path, kind: str) -> None:
     along = (np.asarray(case.fluid.gravity, float) if kind == "poiseuille"
              else np.asarray(next(w for w in walls.values() if w.motion is not None).motion.velocity, float))
     along = along / np.linalg.norm(along)
-    fig, ax = figure()
+    fig, (ax, ah) = _plt().subplots(1, 2, figsize=SIZE, dpi=DPI, gridspec_kw={"width_ratios": [1.6, 1]})
     eta_fine = np.linspace(0, 1, 201)
     colours = iter(["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"])
     drawn = []
@@ -181,34 +183,82 @@ def plot_startup(run_dir: Path, report, out: Path, kind: str) -> None:
         u = data["velocity"][:, : len(n)] @ along / scale
         err = float(np.max(np.abs(u - series(ts, eta))))
         ax.plot(eta_fine, series(ts, eta_fine), "-", color=c, lw=1)
-        ax.plot(eta, u, "o", ms=3, color=c, mfc="none", label=f"t* = {ts:g}: max error {100 * err:.2f} %")
+        ax.plot(eta, u, "o", ms=3, color=c, mfc="none", label=f"t* = {ts:g}: max {100 * err:.2f} %")
     unit = "u_max" if kind == "poiseuille" else "v0"
     ax.plot([], [], "-", color="k", lw=1, label="series (Morris et al. 1997)")
+    ax.set_xlabel("eta = y / L")
+    ax.set_ylabel(f"u / {unit}")
+    ax.legend(fontsize=7, loc="upper left" if kind == "couette" else "lower center")
+    ax.grid(alpha=0.3)
+    hist = V._read_rows(DATA / "startup_centreline_history.csv")
+    column = V.STARTUP[kind][3]
+    ah.plot([h["t_star"] for h in hist], [h[column] for h in hist], "-", color="k", lw=1, label="reference")
+    tt = [p["t_star"] for p in r["times"]]
+    worst = max(abs(p["centre_error"]) for p in r["times"])
+    ah.plot(tt, [p["centre"] for p in r["times"]], "o", color="tab:blue", mfc="none", ms=5,
+            label=f"SPH centreline (worst {100 * worst:.2f} %)")
+    ah.set_xlabel("t* = nu t / L^2")
+    ah.set_ylabel(f"centreline u / {unit}")
+    ah.legend(fontsize=7, loc="lower right")
+    ah.grid(alpha=0.3)
     title = "Poiseuille" if kind == "poiseuille" else "Couette"
-    finish(fig, ax, out, kind, "eta = y / L", f"u / {unit}",
-           f"Start-up {title} flow, {gap / case.method.element_size:.0f} elements across: profiles at the "
-           f"series' times (errors of {unit})", legend_loc="upper left" if kind == "couette" else "lower center")
+    fig.suptitle(f"Start-up {title} flow, {gap / case.method.element_size:.0f} elements across: profiles and "
+                 f"centreline history (errors of {unit})", fontsize=9)
+    save(fig, out, kind)
 
 
 def plot_channel(run_dir: Path, report, out: Path) -> None:
+    """Left: each wall's u_tau history against sqrt(g delta); right: the law of the wall, u+
+    against y+ of every element of the last frame (the first layer, within h_t of a wall,
+    marked), with u_tau the window's mean, against u+ = y+ and u+ = ln(E y+) / kappa."""
+    from .walls.wall_laws import KAPPA, LOG_LAW_E
+
     r = report.result
     case = load(run_dir / "case.toml")
     hist = rows(run_dir / "walls.csv")
     t = np.array([h["time"] for h in hist])
     exact = r["u_tau_exact"]
-    fig, ax = figure()
+    fig, (ax, al) = _plt().subplots(1, 2, figsize=SIZE, dpi=DPI, gridspec_kw={"width_ratios": [1.2, 1]})
     ax.axhspan(exact * (1 - V.CHANNEL_TOL), exact * (1 + V.CHANNEL_TOL), color="k", alpha=0.08, lw=0,
                label=f"+-{100 * V.CHANNEL_TOL:g} %")
     ax.axhline(exact, color="k", lw=1, label=f"sqrt(g delta) = {exact:.4f} m/s")
     for w, c in zip((w.name for w in case.walls), ("tab:blue", "tab:orange")):
-        ax.plot(t, [h[f"{w}.u_tau"] for h in hist], "-", color=c, lw=1, label=f"u_tau, wall '{w}' (mean over the "
-                                                                               f"elements within h_t)")
+        ax.plot(t, [h[f"{w}.u_tau"] for h in hist], "-", color=c, lw=1, label=f"u_tau, wall '{w}'")
     ax.axvspan(*r["window"], color="tab:green", alpha=0.08, lw=0,
-               label=f"averaged: mean u_tau {100 * (r['u_tau_over_exact'] - 1):+.2f} %")
+               label=f"averaged: {100 * (r['u_tau_over_exact'] - 1):+.2f} %")
     ax.set_ylim(0.0, 1.25 * exact)
-    finish(fig, ax, out, "turbulent_channel", "t [s]", "u_tau [m/s]",
-           f"Turbulent channel from rest: Re_tau = {r['re_tau']:.0f}, y+ = {r['y_plus']:.1f}, "
-           f"wall force / body force = {r['force_over_body']:.4f}", legend_loc="lower right")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("u_tau [m/s]")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.grid(alpha=0.3)
+    nu = case.fluid.viscosity / case.fluid.density
+    u_tau = r["u_tau"]
+    _, x, data = list(V._frame_data(run_dir, "velocity"))[-1]
+    dims = case.case.dimension
+    dist = np.min([(x[:, :dims] - np.asarray(w.point, float)) @ (np.asarray(w.normal, float)
+                                                                  / np.linalg.norm(w.normal)) for w in case.walls],
+                  axis=0)
+    flow = np.abs(data["velocity"][:, 0])
+    h_t = min(w.tangential_distance_factor for w in case.walls) * case.method.element_size
+    y_plus, u_plus = dist * u_tau / nu, flow / u_tau
+    first = dist < h_t
+    wall = case.walls[0]
+    kappa, e = getattr(wall, "kappa", KAPPA), getattr(wall, "log_law_e", LOG_LAW_E)
+    yy = np.logspace(0, np.log10(max(2.0, 1.5 * y_plus.max())), 100)
+    y_v = min(w.viscous_sublayer_y_plus for w in case.walls)
+    al.plot(yy[yy < 1.2 * y_v], yy[yy < 1.2 * y_v], "--", color="k", lw=1, label="u+ = y+")
+    al.plot(yy[yy > 0.7 * y_v], np.log(e * yy[yy > 0.7 * y_v]) / kappa, "-", color="k", lw=1,
+            label=f"ln(E y+)/kappa (kappa = {kappa:g})")
+    al.plot(y_plus[~first], u_plus[~first], ".", color="tab:grey", ms=3, label="elements")
+    al.plot(y_plus[first], u_plus[first], "o", color="tab:red", mfc="none", ms=4, label="first layer (< h_t)")
+    al.set_xscale("log")
+    al.set_xlabel("y+ = d u_tau / nu")
+    al.set_ylabel("u+ = U / u_tau")
+    al.legend(fontsize=7, loc="upper left")
+    al.grid(alpha=0.3, which="both")
+    fig.suptitle(f"Turbulent channel: Re_tau = {r['re_tau']:.0f}, first-layer y+ = {r['y_plus']:.1f}, "
+                 f"wall force / body force = {r['force_over_body']:.4f}", fontsize=9)
+    save(fig, out, "turbulent_channel")
 
 
 def plot_heated_plate(run_dir: Path, report, out: Path) -> None:

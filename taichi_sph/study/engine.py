@@ -23,9 +23,10 @@ from .task import RunTask, execute, stored_result
 
 
 def default_workers() -> int:
-    """Run slots of a local cluster: one per two cores, at least one (a run's density and
-    force loops use two threads well; see the README's study timings)."""
-    return max(1, (os.cpu_count() or 1) // 2)
+    """Run slots of a local cluster: one per core (each run's Taichi then gets one thread;
+    several small runs side by side use the cores better than one run on all of them: see
+    the README's study timings)."""
+    return max(1, os.cpu_count() or 1)
 
 
 @dataclass
