@@ -299,3 +299,37 @@ def test_results_table_and_report(study):
 def test_study_error_is_a_case_error():
     with pytest.raises(StudyError, match="expected at least one key to vary"):
         parse_study(_study(vary={}))
+
+
+@pytest.mark.validation  # a cluster of one worker and one short run: ~20 s
+def test_a_running_scheduler_takes_the_runs(tmp_path):
+    """--scheduler ADDRESS: the runs go to that cluster's workers, which stay up afterwards."""
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+
+    path = tmp_path / "one.toml"
+    path.write_text(textwrap.dedent(f"""\
+        [study]
+        name = "one"
+        case = "{PADDLE}"
+        set = ["method.element_size=0.04", "case.end_time=0.05"]
+        [vary]
+        "{KEY}" = [2.0]
+        [[collect]]
+        name = "steps"
+        file = "summary.json"
+        column = "steps"
+        """))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      silence_logs=logging.ERROR) as cluster:
+        code, out, err = _cli(["study", str(path), "--out", str(tmp_path / "out"), "--scheduler",
+                               cluster.scheduler_address, "--arch", "cpu", "--quiet"])
+        assert code == 0, err
+        with Client(cluster) as client:
+            assert len(client.nthreads()) == 1  # not closed by the study
+            logs = client.run(lambda: __import__("os").environ.get("TAICHI_SPH_CPU_THREADS"))
+    with open(tmp_path / "out" / "results.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert row["status"] == "done" and float(row["steps"]) > 0
+    assert list(logs.values()) == [None]  # a scheduler's workers keep Taichi's own thread count

@@ -79,19 +79,20 @@ class StudyProgress:
 
 
 def _client(client, scheduler: str | None, workers: int | None):
-    """(client, cluster to close or None, threads per run or None)."""
+    """(client, what to close after the runs: [client, cluster] made here, threads per run or
+    None, local run slots or None)."""
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:  # pragma: no cover - a dependency of the package
         raise CaseError("studies need dask.distributed: pip install 'dask[distributed]'") from None
     if client is not None:
-        return client, None, None, None
+        return client, [], None, None
     if scheduler is not None:
         try:
             c = Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:
             raise CaseError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})") from None
-        return c, None, None, None
+        return c, [c], None, None
     n = workers or default_workers()
     if n < 1:
         raise CaseError(f"--workers {n}: expected at least 1")
@@ -108,7 +109,8 @@ def _client(client, scheduler: str | None, workers: int | None):
     finally:
         if main:
             signal.signal(signal.SIGINT, old)
-    return Client(cluster), cluster, threads, n
+    c = Client(cluster)
+    return c, [c, cluster], threads, n
 
 
 @contextlib.contextmanager
@@ -164,7 +166,7 @@ def run_tasks(tasks: list[RunTask], client=None, scheduler: str | None = None, w
 def _dispatch(tasks, todo, results, tally, client, scheduler, workers, on_result, progress) -> list:
     from dask.distributed import as_completed
 
-    client, cluster, threads, n_local = _client(client, scheduler, workers)
+    client, owned, threads, n_local = _client(client, scheduler, workers)
     try:
         slots = n_local or max(1, sum(client.nthreads().values()))
         futures = {}
@@ -197,9 +199,8 @@ def _dispatch(tasks, todo, results, tally, client, scheduler, workers, on_result
             if progress:
                 progress(tally)
     finally:
-        if cluster is not None:
-            client.close()
-            cluster.close()
+        for thing in owned:  # the client, then the local cluster: a user's client stays open
+            thing.close()
     if progress:
         progress(tally, final=True)
     return results
