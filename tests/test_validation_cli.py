@@ -145,6 +145,24 @@ def test_dam_break_front_too_slow_fails(tmp_path):
     assert next(ln for ln in out.splitlines() if "front speed dZ/dT vs experiment" in ln).endswith("FAIL")
 
 
+def test_plot_draws_the_comparison(tmp_path):
+    """`validate RUN_DIR --plot [FILE]`: the verdicts as without it, then the PNG's path."""
+    from PIL import Image
+
+    run = dam_break_run(tmp_path / "run")
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["validate", str(run), "--plot"])
+    assert code == 0, err.getvalue()
+    png = run / "validation.png"
+    assert out.getvalue().splitlines()[-1] == str(png)
+    picture = np.asarray(Image.open(png).convert("L"), dtype=float)
+    assert picture.shape == (420, 640) and picture.std() > 10.0
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["validate", str(run), "--plot", str(tmp_path / "elsewhere.png")]) == 0
+    assert (tmp_path / "elsewhere.png").stat().st_size > 10_000
+
+
 # --- input that cannot be compared: exit status 2 --------------------------------------------
 
 

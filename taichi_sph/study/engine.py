@@ -60,6 +60,8 @@ class StudyProgress:
     """One line for the study: runs done / failed / running / skipped and an ETA; redrawn on
     a terminal, else printed when a run finishes."""
 
+    BAR_WIDTH = 20
+
     def __init__(self, label: str, stream=None):
         self.label = label
         self.stream = stream if stream is not None else sys.stderr
@@ -73,7 +75,10 @@ class StudyProgress:
             parts.append(f"{tally.skipped} complete before")
         if eta is not None and not final:
             parts.append(f"ETA {_hms(eta)}")
-        line = f"study {self.label}: " + ", ".join(parts)
+        finished = tally.done + tally.failed + tally.skipped
+        filled = self.BAR_WIDTH * finished // max(1, tally.total)
+        bar = "#" * filled + "-" * (self.BAR_WIDTH - filled)
+        line = f"study {self.label} [{bar}] " + ", ".join(parts)
         self.stream.write(("\r" + line + "\x1b[K" + ("\n" if final else "")) if self.tty else line + "\n")
         self.stream.flush()
 
