@@ -411,37 +411,6 @@ def test_heated_channel_energy_balance_is_exact(channel):
     assert channel["e1"] - channel["e0"] == pytest.approx(heat_in, rel=1e-5)
 
 
-def test_heated_plate_case_validates(tmp_path):
-    """The shipped cases/heated_plate_2d.toml, coarsened to 10 elements across (1 mm) so that
-    it reaches its steady state in ~1 900 steps, run through the runner and compared by
-    `taichi-sph validate`: heat in = heat out within 2 %, both within 3 % of Fourier, and the
-    last frame within 2 % of dT of the linear profile (measured: see the report lines)."""
-    from taichi_sph.config import load
-    from taichi_sph.runner import run_case
-    from taichi_sph.validation import compare_heated_plate, main
-
-    overrides = ["method.element_size=0.001", "domain.max=[0.01, 0.012]", "fluid_blocks.0.max=[0.01, 0.01]"]
-    sim = Simulation(load(ROOT / "cases/heated_plate_2d.toml", overrides), arch="cpu")
-    assert run_case(sim, tmp_path)["stopped"] == "end_time"
-    r = compare_heated_plate(tmp_path)
-    assert r["in_over_out"] == pytest.approx(1.0, rel=HEAT_IN_OUT_TOL)  # 2 %
-    assert r["in_over_fourier"] == pytest.approx(1.0, rel=FOURIER_TOL)  # 3 %
-    assert r["profile_error"] < LINEAR_PROFILE_TOL  # 2 %
-    assert main([str(tmp_path)]) == 0
-
-
-def test_heated_channel_case_validates(tmp_path):
-    """cases/heated_channel_2d.toml for 0.2 s through the runner, checked by `taichi-sph
-    validate`: the rise of sum m c_p T between the first and last frame equals the bottom
-    wall's heat integrated over walls.csv (history every 0.01 s) within 1e-3."""
-    from taichi_sph.config import load
-    from taichi_sph.runner import run_case
-    from taichi_sph.validation import compare_heat_balance, main
-
-    overrides = ["case.end_time=0.2", "case.output_interval=0.1", "case.history_interval=0.01"]
-    sim = Simulation(load(ROOT / "cases/heated_channel_2d.toml", overrides), arch="cpu")
-    assert run_case(sim, tmp_path)["stopped"] == "end_time"
-    r = compare_heat_balance(tmp_path)
-    assert r["heat"]["top"] == 0.0 and r["heat"]["bottom"] > 0.0
-    assert r["rise_over_heat"] == pytest.approx(1.0, rel=ENERGY_BALANCE_TOL)  # 1e-3
-    assert main([str(tmp_path)]) == 0
+# The shipped heated plate (coarsened to 10 elements across) and heated channel (0.2 s) through
+# the runner and `taichi-sph validate`: tests/test_verify.py, as `taichi-sph verify --quick`
+# runs them (taichi_sph/study/verify.py QUICK), against the same criteria (taichi_sph/validation.py).
