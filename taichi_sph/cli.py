@@ -394,9 +394,21 @@ def _study_interrupted(out: Path) -> int:
     return 1
 
 
+def _cluster_checks(args) -> None:
+    for flag, value in (("--workers", args.workers), ("--threads", args.threads)):
+        if value is not None and value < 1:
+            raise CaseError(f"{flag} {value}: expected a whole number >= 1")
+
+
+def _end_progress_line(progress) -> None:
+    if progress is not None and progress.tty:
+        progress.stream.write("\n")
+
+
 def _cmd_study(args) -> int:
     from . import study as st
 
+    _cluster_checks(args)
     if (args.study is None) == (args.report is None):
         raise CaseError("study: expected STUDY.toml, or --report STUDY_DIR")
     if args.report is not None:
@@ -413,6 +425,7 @@ def _cmd_study(args) -> int:
                             precision=args.precision, retry_failed=args.retry_failed, progress=progress,
                             threads=args.threads)
     except KeyboardInterrupt:
+        _end_progress_line(progress)
         return _study_interrupted(out)
     if not args.quiet:
         print(_study_summary(rows, out))
@@ -427,16 +440,19 @@ def _cmd_verify(args) -> int:
     from .study import StudyProgress
     from .study.verify import run_verify
 
+    _cluster_checks(args)
     mode = "full" if args.full else "quick"
     out = Path(args.out) if args.out else Path("studies") / f"verify-{mode}"
     if (why := _check_writable(out)) is not None:
         _error(why)
         return 1
+    progress = None if args.quiet else StudyProgress(f"verify-{mode}")
     try:
         ok, results, report = run_verify(out, quick=not args.full, scheduler=args.scheduler, workers=args.workers,
                                          arch=args.arch, precision=args.precision, threads=args.threads,
-                                         progress=None if args.quiet else StudyProgress(f"verify-{mode}"))
+                                         progress=progress)
     except KeyboardInterrupt:
+        _end_progress_line(progress)
         return _study_interrupted(out)
     if not args.quiet:
         for res in results:

@@ -4,7 +4,7 @@ Imports nothing of Taichi or numpy, so that the CLI, the case-file checks and an
 that only catches these can import them before (or without) Taichi.
 
 Input errors (:class:`CaseError`, :class:`BackendUnavailable`, :class:`WallInputError`,
-:class:`MeshError`, :class:`RenderError`, :class:`CheckpointError`) are ValueErrors with a
+:class:`MeshError`, :class:`RenderError`, :class:`CheckpointError`, :class:`StudyError`) are ValueErrors with a
 one-line message; the CLI prints it and exits with status 2.  :class:`SimulationError`,
 :class:`OutputError` and :class:`ViewerUnavailable` are RuntimeErrors (exit status 1).  The old import paths
 (``taichi_sph.config.CaseError``, ``taichi_sph.walls.mesh.MeshError``, ...) name the
@@ -22,6 +22,15 @@ from typing import NoReturn
 
 class CaseError(ValueError):
     """A case file (or dict) that cannot be run; the message names file and key."""
+
+
+class StudyError(CaseError):
+    """A study file (or study directory) that cannot be used; the message names the file and the key."""
+
+
+class CollectError(ValueError):
+    """An output that a finished run of a study does not have; the message names the collect
+    entry and the file."""
 
 
 class BackendUnavailable(ValueError):

@@ -59,8 +59,26 @@ def test_grid_zip_and_ranges():
     assert len(points) == 2 * 3 * 2
     assert points[0] == {KEY: 1.0, "method.element_size": 0.04, "case.end_time": 0.1, "fluid.sound_speed": 20.0}
     assert points[1] == {KEY: 1.0, "method.element_size": 0.04, "case.end_time": 0.2, "fluid.sound_speed": 30.0}
-    assert [p["method.element_size"] for p in points[::2][:3]] == pytest.approx([0.04, 0.03, 0.02], rel=1e-12)
+    assert [p["method.element_size"] for p in points[::2][:3]] == [0.04, 0.03, 0.02]  # no float noise
     assert study.overrides(points[0])[-1] == "fluid.sound_speed=20.0"
+
+
+def test_ranges_keep_whole_numbers_and_drop_float_noise():
+    def values(rng):
+        return [p["output.checkpoint_keep"] for p in parse_study(_study(vary={"output.checkpoint_keep": rng})).points()]
+
+    assert values({"start": 1, "stop": 3, "step": 1}) == [1, 2, 3] and isinstance(values({"start": 1, "stop": 3,
+                                                                                       "step": 1})[0], int)
+    assert values({"start": 1, "stop": 5, "num": 3}) == [1, 3, 5]
+    assert values({"start": 0.1, "stop": 0.3, "step": 0.1}) == [0.1, 0.2, 0.3]  # not 0.30000000000000004
+
+
+def test_dotted_keys_without_quotes():
+    """`method.element_size = [...]` unquoted is a nested table in TOML: read as the dotted key."""
+    study = parse_study(_study(vary={"method": {"element_size": [0.04, 0.02]},
+                                     "walls": {"paddle": {"motion": {"angular_velocity": {"start": 1.0, "stop": 2.0,
+                                                                                          "num": 2}}}}}))
+    assert study.keys == ["method.element_size", KEY] and len(study.points()) == 4
 
 
 BAD = {  # a broken study file: (what to change, a piece of the message that names the key)
@@ -85,6 +103,11 @@ BAD = {  # a broken study file: (what to change, a piece of the message that nam
     "window on json": ({"collect": [{"name": "t", "file": "summary.json", "column": "steps", "window": [0, 1]}]},
                        "[[collect]] #1 window: applies to walls.csv and probes.csv only"),
     "bad range": ({"vary": {KEY: {"start": 1.0, "stop": 2.0}}}, "a range needs start, stop and exactly one of num"),
+    "huge range": ({"vary": {KEY: {"start": 0.0, "stop": 1.0, "step": 1e-6}}}, "expected at most 10000 values"),
+    "reserved name": ({"collect": [{"name": "run_dir", "file": "summary.json", "column": "steps"}]},
+                      "[[collect]] #1 name: expected a unique name"),
+    "validation of another case": ({"collect": [{"name": "e", "file": "validation", "column": "max_rel_error"}]},
+                                   "[[collect]] #1 file: 'validation' needs a validation case"),
 }
 
 
@@ -111,6 +134,14 @@ def test_invalid_study_file_exits_2_naming_the_key(tmp_path, what):
     assert err.startswith(f"taichi-sph: error: {path}: ") and message in err, err
     assert "Traceback" not in err
     assert not (tmp_path / "out").exists()  # nothing ran
+
+
+@pytest.mark.parametrize("flag", ["--workers", "--threads"])
+def test_cluster_sizes_below_one_exit_2(tmp_path, flag):
+    path = tmp_path / "study.toml"
+    path.write_text(_toml(_study()))
+    code, _, err = _cli(["study", str(path), "--out", str(tmp_path / "out"), flag, "0"])
+    assert code == 2 and f"{flag} 0: expected a whole number >= 1" in err
 
 
 def test_study_needs_a_file_or_a_report_directory(tmp_path):

@@ -34,8 +34,10 @@ def test_every_check_passes(verified):
     assert {r["case"] for r in rows} == set(VALIDATION_CASES)
     graded = [r for r in rows if r["verdict"] != "info"]
     assert graded and all(r["verdict"] == "PASS" for r in graded), [r for r in graded if r["verdict"] != "PASS"]
+    lines = verified["stdout"].splitlines()
     for name in VALIDATION_CASES:
-        assert f"{name:<22} " in verified["stdout"] and "PASS" in verified["stdout"]
+        (line,) = [ln for ln in lines if ln.strip().startswith(name + " ")]
+        assert line.endswith("PASS"), line
 
 
 @pytest.mark.parametrize("name", list(VALIDATION_CASES))
@@ -55,3 +57,33 @@ def test_report_has_the_pass_fail_table(verified):
     page = (verified["out"] / "report.html").read_text()
     assert "7 of 7 cases passed every check" in page
     assert '<tr class="FAIL">' not in page and page.count('<tr class="PASS">') >= 20
+
+
+def test_a_failed_check_exits_1_and_again_runs_nothing(verified, tmp_path):
+    """The same command again reuses every stored result (same code, same inputs): with one
+    case's stored verdict turned to a failure it exits 1 and the report and table say FAIL;
+    `study --report` rebuilds the same from the run directories."""
+    import json
+    import shutil
+
+    out = tmp_path / "verify"
+    shutil.copytree(verified["out"], out)
+    result = out / "runs" / "dam_break_2d" / "study_result.json"
+    data = json.loads(result.read_text())
+    data["passed"] = False
+    data["checks"][2]["verdict"] = "FAIL"
+    result.write_text(json.dumps(data))
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(["verify", "--quick", "--out", str(out), "--workers", "2", "--arch", "cpu"])
+    assert code == 1
+    assert "7 complete before" in stderr.getvalue() and "0 done" in stderr.getvalue()  # nothing ran
+    (line,) = [ln for ln in stdout.getvalue().splitlines() if ln.strip().startswith("dam_break_2d ")]
+    assert line.endswith("FAIL")
+    page = (out / "report.html").read_text()
+    assert "6 of 7 cases passed every check" in page and '<tr class="FAIL">' in page
+    (out / "report.html").unlink()
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["study", "--report", str(out)]) == 0
+    assert "6 of 7 cases passed every check" in (out / "report.html").read_text()
+

@@ -15,13 +15,14 @@ file is described in :mod:`taichi_sph.study.spec`, the files of a study director
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
 from .engine import StudyProgress, default_workers, run_tasks
 from .results import public, read_plan, write_plan, write_results
 from .spec import Collect, Study, StudyError, load_study, parse_study
-from .task import RunTask
+from .task import RunTask, code_digest, inputs_digest
 
 __all__ = ["run_study", "rebuild_report", "load_study", "parse_study", "Study", "Collect", "StudyError",
            "default_workers", "study_tasks", "StudyProgress"]
@@ -37,12 +38,13 @@ def study_tasks(study: Study, study_dir, arch: str = "auto", precision: str = "f
                 threads: int | None = None) -> list[RunTask]:
     """The runs of `study`, their directories under ``study_dir/runs``."""
     runs = Path(study_dir).resolve() / "runs"
+    code, inputs = code_digest(), inputs_digest(study.case)
     tasks = []
     for i, point in enumerate(study.points()):
         name = _run_name(i, point)
         tasks.append(RunTask(name=name, case=str(study.case), overrides=study.overrides(point),
                              run_dir=str(runs / name), params=point, collect=list(study.collect), arch=arch,
-                             precision=precision, threads=threads))
+                             precision=precision, threads=threads, code=code, inputs=inputs))
     return tasks
 
 
@@ -78,7 +80,7 @@ def run_study(spec, client=None, out=None, workers: int | None = None, scheduler
     are not run again (failed ones neither, unless retry_failed).
     """
     if isinstance(spec, Study):
-        study = spec
+        study = dataclasses.replace(spec, fixed=[*spec.fixed, *overrides]) if overrides else spec
     elif isinstance(spec, dict):
         study = parse_study(spec, overrides=overrides)
     else:

@@ -8,11 +8,10 @@ import json
 import math
 from pathlib import Path
 
+from ..errors import CollectError
 from .spec import Collect
 
-
-class CollectError(ValueError):
-    """An output that a run does not have (the message names the collect entry and the file)."""
+__all__ = ["CollectError", "collect", "reduce_column"]
 
 
 def _dig(data, dotted: str, what: str):
@@ -43,9 +42,12 @@ def reduce_column(path: Path, column: str, reduce: str, window=None) -> float:
             raise CollectError(f"{path.name} has no column '{column}' (columns: {', '.join(cols)})")
         values = []
         for row in reader:
-            t = float(row["time"])
-            if window is None or window[0] - 1e-9 <= t <= window[1] + 1e-9:
-                values.append(float(row[column]))
+            try:
+                t = float(row["time"])
+                if window is None or window[0] - 1e-9 <= t <= window[1] + 1e-9:
+                    values.append(float(row[column]))
+            except (TypeError, ValueError):
+                raise CollectError(f"{path.name}: row {reader.line_num}: not a number in 'time' or '{column}'") from None
     if not values:
         span = f"in {window[0]:g} s <= t <= {window[1]:g} s" if window else "at all"
         raise CollectError(f"{path.name} has no rows {span}")
@@ -76,3 +78,5 @@ def collect(run_dir, item: Collect, validation_result: dict | None = None) -> fl
         raise CollectError(text if text.startswith(where) else f"{where}: {text}") from None
     except FileNotFoundError as exc:
         raise CollectError(f"{where}: the run has no {Path(exc.filename).name}") from None
+    except (ValueError, OSError, KeyError) as exc:  # a validation that cannot compare, a corrupt file
+        raise CollectError(f"{where}: {type(exc).__name__}: {exc}") from None

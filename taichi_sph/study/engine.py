@@ -2,9 +2,12 @@
 ``LocalCluster`` of single-threaded worker processes, one per run slot.
 
 Runs whose stored result is complete (:func:`taichi_sph.study.task.stored_result`) are not
-sent; the rest go to the workers as independent tasks (no retries: a run that kills its
-worker is recorded as failed), and each result is passed to `on_result` as it arrives, so
-the caller can write its table after every run.
+sent; the rest go to the workers as independent tasks, and each result is passed to
+`on_result` as it arrives, so the caller can write its table after every run.  On the local
+cluster a run that kills its worker (a crash, the machine's memory) is not tried again
+(``distributed.scheduler.allowed-failures`` = 0) and the workers have no memory limit of
+Dask's own; it is recorded as failed, not stored, and runs again with the next call.  A
+scheduler of your own applies its own settings (Dask's default retries a task 3 times).
 """
 
 from __future__ import annotations
@@ -98,7 +101,7 @@ def _client(client, scheduler: str | None, workers: int | None):
         except (OSError, TimeoutError) as exc:
             raise CaseError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})") from None
         return c, [c], None, None
-    n = workers or default_workers()
+    n = default_workers() if workers is None else workers
     if n < 1:
         raise CaseError(f"--workers {n}: expected at least 1")
     threads = max(1, (os.cpu_count() or 1) // n)
@@ -109,8 +112,11 @@ def _client(client, scheduler: str | None, workers: int | None):
     main = threading.current_thread() is threading.main_thread()
     old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.ERROR)
+        import dask
+
+        with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                   memory_limit=0, silence_logs=logging.ERROR)
     finally:
         if main:
             signal.signal(signal.SIGINT, old)
@@ -173,7 +179,7 @@ def _dispatch(tasks, todo, results, tally, client, scheduler, workers, on_result
 
     client, owned, threads, n_local = _client(client, scheduler, workers)
     try:
-        slots = n_local or max(1, sum(client.nthreads().values()))
+        slots = n_local or max(1, len(client.nthreads()))  # a process runs one case at a time (task._TAICHI)
         futures = {}
         for i in todo:
             task = tasks[i]

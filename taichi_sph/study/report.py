@@ -10,6 +10,7 @@ scripts and no external links: open it from the study directory.
 from __future__ import annotations
 
 import html
+import os
 import re
 from pathlib import Path
 
@@ -140,9 +141,9 @@ def write_verify_report(study_dir, meta: dict, tasks, results) -> Path:
     parts += ["<h2>Checks</h2>", table, "<h2>Comparisons</h2>"]
     for task, res in zip(tasks, results):
         parts.append(f"<h3>{html.escape(task.name)}</h3>")
-        if res is not None and res.get("plot"):
-            rel = Path(res["plot"]).resolve().relative_to(study_dir.resolve())
-            parts.append(f"<p><img src=\"{html.escape(rel.as_posix())}\" alt=\"{html.escape(task.name)}\"></p>")
+        if res is not None and res.get("plot") and task.plot and Path(task.plot).is_file():
+            rel = Path(os.path.relpath(task.plot, study_dir.resolve())).as_posix()
+            parts.append(f"<p><img src=\"{html.escape(rel)}\" alt=\"{html.escape(task.name)}\"></p>")
         if res is not None and res.get("report"):
             parts.append(f"<pre>{html.escape(res['report'])}</pre>")
         elif res is not None:

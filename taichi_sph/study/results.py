@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 from dataclasses import asdict
 from pathlib import Path
 
@@ -24,9 +25,16 @@ STUDY_FILE = "study.json"
 RESULTS_FILE = "results.csv"
 
 
+def _relative(path, base: Path):
+    return None if path is None else os.path.relpath(path, base)
+
+
 def write_plan(study_dir: Path, meta: dict, tasks: list[RunTask]) -> None:
-    """study.json: `meta` (name, kind "study" or "verify", keys, collect, ...) and the runs."""
-    data = {**meta, "runs": [asdict(t) for t in tasks]}
+    """study.json: `meta` (name, kind "study" or "verify", keys, collect, ...) and the runs
+    (their directories and plots relative to the study directory, so that it can move)."""
+    base = Path(study_dir).resolve()
+    runs = [{**asdict(t), "run_dir": _relative(t.run_dir, base), "plot": _relative(t.plot, base)} for t in tasks]
+    data = {**meta, "runs": runs}
     atomic_write(Path(study_dir) / STUDY_FILE, (json.dumps(data, indent=2, default=_plain) + "\n").encode())
 
 
@@ -47,13 +55,23 @@ def read_plan(study_dir) -> tuple[dict, list[RunTask]]:
         raise StudyError(f"{study_dir}: not a study directory (no {STUDY_FILE})") from None
     except ValueError as exc:
         raise StudyError(f"{path}: not valid JSON ({exc})") from None
+    base = Path(study_dir).resolve()
+
+    def coll(items):
+        return [Collect(**{**c, "window": tuple(c["window"]) if c.get("window") else None}) for c in items]
+
     tasks = []
-    for r in data.pop("runs"):
-        r["collect"] = [Collect(**{**c, "window": tuple(c["window"]) if c.get("window") else None})
-                        for c in r["collect"]]
-        tasks.append(RunTask(**r))
-    data["collect"] = [Collect(**{**c, "window": tuple(c["window"]) if c.get("window") else None})
-                       for c in data.get("collect", [])]
+    try:
+        for r in data.pop("runs"):
+            r["collect"] = coll(r["collect"])
+            r["run_dir"] = str(base / r["run_dir"])
+            r["plot"] = None if r.get("plot") is None else str(base / r["plot"])
+            tasks.append(RunTask(**r))
+        data["collect"] = coll(data.get("collect", []))
+        data["keys"], data["name"] = list(data["keys"]), str(data["name"])
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise StudyError(f"{path}: not a study file of this version of taichi-sph ({type(exc).__name__}: "
+                         f"{exc}); run the study again") from None
     return data, tasks
 
 

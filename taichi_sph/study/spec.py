@@ -31,20 +31,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..config import SECTION_BY_NAME, apply_overrides, load, toml_value, tomllib
-from ..errors import CaseError, did_you_mean
+from ..errors import CaseError, StudyError, did_you_mean
 from ..schema import MOTION
 
 FILES = ("walls.csv", "probes.csv", "summary.json", "validation")
 CSV_FILES = ("walls.csv", "probes.csv")
 REDUCES = ("last", "mean", "max", "min")
-RESERVED = ("run", "status", "message", "wall_clock_s")  # columns of results.csv besides keys and outputs
+RESERVED = ("run", "status", "message", "wall_clock_s", "run_dir")  # results' columns besides keys and outputs
+MAX_RUNS = 10_000  # a study larger than this is almost certainly a mistyped range step
+RANGE_KEYS = {"start", "stop", "num", "step"}
 _NAME_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
 STUDY_KEYS = ("name", "case", "set")
 COLLECT_KEYS = ("name", "file", "column", "reduce", "window")
-
-
-class StudyError(CaseError):
-    """A study file that cannot be run; the message names the file and the key."""
 
 
 @dataclass(frozen=True)
@@ -95,14 +93,31 @@ def _fail(source: str, where: str, text: str):
     raise StudyError(f"{source}: {where}: {text}")
 
 
+def _value_ok(v) -> bool:
+    """A value a --set override can carry: a number, string, boolean or a list of them."""
+    if isinstance(v, list):
+        return all(_value_ok(x) for x in v)
+    if isinstance(v, float):
+        return math.isfinite(v)
+    return isinstance(v, (bool, int, str))
+
+
+def _tidy(x: float):
+    """A range value without the float noise of start + i * step (0.30000000000000004 -> 0.3)."""
+    return float(f"{x:.12g}")
+
+
 def _values(source: str, table: str, key: str, spec) -> list:
     where = f"[{table}] \"{key}\""
     if isinstance(spec, list):
         if not spec:
             _fail(source, where, "expected a non-empty list of values")
+        bad = next((v for v in spec if not _value_ok(v)), None)
+        if bad is not None:
+            _fail(source, where, f"expected numbers, strings, booleans or lists of them, got {bad!r}")
         return spec
     if isinstance(spec, dict):
-        extra = set(spec) - {"start", "stop", "num", "step"}
+        extra = set(spec) - RANGE_KEYS
         if extra:
             _fail(source, where, f"unknown range key '{sorted(extra)[0]}' (a range has start, stop and num or step)")
         nums = {k: spec.get(k) for k in ("start", "stop", "num", "step") if k in spec}
@@ -111,18 +126,41 @@ def _values(source: str, table: str, key: str, spec) -> list:
                 _fail(source, f"{where} {k}", f"expected a number, got {v!r}")
         if "start" not in nums or "stop" not in nums or (("num" in nums) == ("step" in nums)):
             _fail(source, where, "a range needs start, stop and exactly one of num (count, stop included) or step")
-        start, stop = float(nums["start"]), float(nums["stop"])
+        start, stop = nums["start"], nums["stop"]
         if "num" in nums:
             num = nums["num"]
             if not isinstance(num, int) or num < 1:
                 _fail(source, f"{where} num", f"expected a whole number >= 1, got {num!r}")
-            return [start] if num == 1 else [start + (stop - start) * i / (num - 1) for i in range(num)]
-        step = float(nums["step"])
-        if step == 0.0 or (stop - start) * step < 0:
+            if num > MAX_RUNS:
+                _fail(source, f"{where} num", f"expected at most {MAX_RUNS} values, got {num}")
+            if num == 1:
+                return [start]
+            values = [start + (stop - start) * i / (num - 1) for i in range(num)]
+            whole = all(isinstance(v, int) for v in (start, stop)) and (stop - start) % (num - 1) == 0
+            return [int(round(v)) for v in values] if whole else [_tidy(v) for v in values]
+        step = nums["step"]
+        if step == 0 or (stop - start) * step < 0:
             _fail(source, f"{where} step", f"expected a step towards stop ({start:g} -> {stop:g}), got {step:g}")
         count = int(math.floor((stop - start) / step + 1e-9)) + 1
-        return [start + i * step for i in range(count)]
+        if count > MAX_RUNS:
+            _fail(source, f"{where} step", f"expected at most {MAX_RUNS} values, got {count} (step {step:g})")
+        if all(isinstance(v, int) for v in (start, stop, step)):
+            return [start + i * step for i in range(count)]
+        return [_tidy(start + i * step) for i in range(count)]
     _fail(source, where, f"expected a list of values or a range table, got {spec!r}")
+
+
+def _flatten(table: dict, prefix: str = "") -> dict:
+    """``method.element_size = [...]`` written without quotes parses as nested tables: the
+    dotted keys again (a table of start/stop/num/step only is a range, not a level)."""
+    flat = {}
+    for k, v in table.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if isinstance(v, dict) and v and not set(v) <= RANGE_KEYS:
+            flat.update(_flatten(v, key))
+        else:
+            flat[key] = v
+    return flat
 
 
 def _check_key(source: str, table: str, key: str, raw_case: dict, case_path: Path) -> None:
@@ -165,6 +203,12 @@ def _collects(source: str, items, case) -> list[Collect]:
         names.add(name)
         if file not in FILES:
             _fail(source, f"{here} file", f"expected one of {', '.join(FILES)}, got {file!r}{did_you_mean(file, FILES)}")
+        if file == "validation":
+            from ..validation import VALIDATION_CASES
+
+            if not any(case.case.name.startswith(c) for c in VALIDATION_CASES):
+                _fail(source, f"{here} file", f"'validation' needs a validation case (one of "
+                                              f"{', '.join(VALIDATION_CASES)}); {case.case.name} is none")
         reduce, window = item.get("reduce"), item.get("window")
         if file in CSV_FILES:
             reduce = "last" if reduce is None else reduce
@@ -245,7 +289,7 @@ def parse_study(raw: dict, source: str = "<dict>", base_dir=None, overrides=()) 
         if not isinstance(t, dict):
             _fail(source, f"[{table}]", "expected a table of \"section.key\" = values")
         tables[table] = {}
-        for key, spec in t.items():
+        for key, spec in _flatten(t).items():
             _check_key(source, table, key, raw_case, case_path)
             tables[table][key] = _values(source, table, key, spec)
     both = set(tables["vary"]) & set(tables["zip"])
@@ -257,6 +301,10 @@ def parse_study(raw: dict, source: str = "<dict>", base_dir=None, overrides=()) 
             _fail(source, "[zip]", "expected lists of equal length, got " + ", ".join(f"{k}: {n}" for k, n in lengths.items()))
     if not tables["vary"] and not tables["zip"]:
         _fail(source, "[vary]", "expected at least one key to vary ([vary] or [zip])")
+    count = math.prod(len(v) for v in tables["vary"].values()) * (len(next(iter(tables["zip"].values())))
+                                                                   if tables["zip"] else 1)
+    if count > MAX_RUNS:
+        _fail(source, "[vary]", f"expected at most {MAX_RUNS} runs, got {count}")
     collect = _collects(source, raw.get("collect"), case)
     clash = {c.name for c in collect} & set(tables["vary"]) | {c.name for c in collect} & set(tables["zip"])
     if clash:

@@ -6,15 +6,25 @@ verification study, validates the run and draws its plot.  The outcome is writte
 ``RUN_DIR/study_result.json`` last, so a run directory without that file is unfinished
 (an interrupted study runs it again).  Nothing raises: a run that fails is a result with
 ``status = "failed"`` and the reason in ``message`` (stored, so that the next call of the
-study does not run it again), except a run stopped by SIGINT or SIGTERM: not stored.
+study does not run it again), except a run stopped by SIGINT or SIGTERM (only possible when
+:func:`execute` runs in a main thread; a Dask worker runs it in a thread of its own and its
+process ignores SIGINT): not stored.
+
+A stored result counts only for the same run of the same code: :meth:`RunTask.identity`
+holds the case file, the overrides, the backend, the outputs asked for, a digest of the
+package's source (:func:`code_digest`) and one of the case's input files (the case file, the
+wall files it names, and for verification the reference data: :func:`inputs_digest`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import json
 import os
 import shutil
+import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -39,11 +49,56 @@ class RunTask:
     arch: str = "cpu"
     precision: str = "f32"
     threads: int | None = None  # Taichi's CPU threads for this run (None: Taichi's default)
+    code: str = ""  # code_digest() where the task was made
+    inputs: str = ""  # inputs_digest() of the case where the task was made
 
     def identity(self) -> dict:
         """What must match for a stored result to count as this run's."""
         return {"case": self.case, "overrides": list(self.overrides), "arch": self.arch, "precision": self.precision,
-                "collect": [asdict(c) for c in self.collect], "validate": self.validate}
+                "collect": [asdict(c) for c in self.collect], "validate": self.validate, "code": self.code,
+                "inputs": self.inputs}
+
+
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """SHA-256 of the package's Python source: a result of other code is not reused."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def inputs_digest(case, extra_dirs=()) -> str:
+    """SHA-256 of a case file, the wall files it names (``[[walls]] file``, relative to it) and
+    every file under `extra_dirs` (the reference data of a validation): an edited input makes
+    the runs that read it run again."""
+    from ..config import tomllib
+
+    case = Path(case)
+    h = hashlib.sha256()
+    files = [case]
+    try:
+        raw = tomllib.loads(case.read_text())
+    except (OSError, ValueError):
+        raw = {}
+    walls = raw.get("walls", []) if isinstance(raw.get("walls"), list) else []
+    for w in walls:
+        f = w.get("file") if isinstance(w, dict) else None
+        if isinstance(f, str):
+            files.append(case.parent / f)
+    for d in extra_dirs:
+        files += sorted(p for p in Path(d).rglob("*") if p.is_file())
+    for f in files:
+        try:
+            data = f.read_bytes()
+        except OSError:
+            data = b"(missing)"
+        h.update(str(f).encode() + b"\0" + data + b"\0")
+    return h.hexdigest()
+
+
+_TAICHI = threading.Lock()  # one Taichi runtime per process: runs of one worker go one at a time
 
 
 def stored_result(task: RunTask) -> dict | None:
@@ -75,6 +130,11 @@ def execute(task: RunTask) -> dict:
     """Run `task` to its end and return (and store) its result dict: name, params, status
     ("done" or "failed"), message, outputs {name: value or None}, wall_clock_s, run_dir and,
     for a validation run, checks (list of dicts), passed and plot."""
+    with _TAICHI:  # a worker with several threads (a scheduler's) still runs one case at a time
+        return _execute(task)
+
+
+def _execute(task: RunTask) -> dict:
     start = time.perf_counter()
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
     if task.threads:
@@ -127,8 +187,8 @@ def _finish(task: RunTask, run_dir: Path, start: float) -> dict:
 
         try:
             report = evaluate(run_dir)
-        except (ValueError, OSError, KeyError) as exc:
-            return _outcome(task, "failed", f"validation: {exc}", start)
+        except Exception as exc:  # noqa: BLE001 - stored as this run's failure
+            return _outcome(task, "failed", f"validation: {type(exc).__name__}: {exc}", start)
         validation_result = report.result
         extra = {"checks": [{"name": c.name, "measured": c.measured, "criterion": c.criterion, "verdict": c.verdict,
                              "value": c.value, "note": c.note} for c in report.checks],
@@ -147,4 +207,6 @@ def _finish(task: RunTask, run_dir: Path, start: float) -> dict:
                                          validation_result)
         except CollectError as exc:
             return _outcome(task, "failed", str(exc), start, **extra)
+        except Exception as exc:  # noqa: BLE001 - stored as this run's failure
+            return _outcome(task, "failed", f"[[collect]] '{item.name}': {type(exc).__name__}: {exc}", start, **extra)
     return _outcome(task, "done", "reached the end time", start, outputs, **extra)

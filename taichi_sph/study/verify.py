@@ -23,7 +23,7 @@ from ..validation import VALIDATION_CASES
 from .engine import run_tasks
 from .report import write_verify_report
 from .results import write_plan, write_results
-from .task import RunTask
+from .task import RunTask, code_digest, inputs_digest
 
 CASES_DIR = Path(__file__).resolve().parents[2] / "cases"
 
@@ -45,9 +45,11 @@ def verify_tasks(study_dir, quick: bool = True, arch: str = "auto", precision: s
                  cases=None, threads: int | None = None) -> list[RunTask]:
     study_dir = Path(study_dir).resolve()
     names = list(VALIDATION_CASES) if cases is None else list(cases)
+    code = code_digest()
     return [RunTask(name=n, case=str(CASES_DIR / f"{n}.toml"), overrides=list(QUICK[n]) if quick else [],
                     run_dir=str(study_dir / "runs" / n), validate=True, plot=str(study_dir / "plots" / f"{n}.png"),
-                    arch=arch, precision=precision, threads=threads) for n in names]
+                    arch=arch, precision=precision, threads=threads, code=code,
+                    inputs=inputs_digest(CASES_DIR / f"{n}.toml", [CASES_DIR / "data"])) for n in names]
 
 
 def write_checks(study_dir, tasks, results) -> Path:
