@@ -96,7 +96,8 @@ def _parser() -> argparse.ArgumentParser:
                             "Taichi gets cores / N threads per run")
         p.add_argument("--scheduler", metavar="ADDRESS",
                        help="a running dask.distributed scheduler (tcp://host:8786) instead of the local cluster; "
-                            "its workers need taichi-sph and must see the output directory")
+                            "its workers need taichi-sph, must see the output directory and run one case per process "
+                            "(dask worker --nthreads 1)")
         p.add_argument("--threads", type=int, metavar="N",
                        help="Taichi's CPU threads per run (default: cores / workers on the local cluster)")
         p.add_argument("--arch", choices=("auto", "cpu", "gpu"), default="auto", help="Taichi backend of the runs")
@@ -120,8 +121,8 @@ def _parser() -> argparse.ArgumentParser:
                                            "report: each check's criterion, measured value and verdict, one plot "
                                            "per comparison; exit 0 when all passed, 1 when one failed")
     mode = verify.add_mutually_exclusive_group()
-    mode.add_argument("--quick", action="store_true", help="coarse or short versions (default): a few minutes")
-    mode.add_argument("--full", action="store_true", help="the shipped cases at their resolution")
+    mode.add_argument("--quick", action="store_true", help="coarse or short versions (default): about a minute on two cores")
+    mode.add_argument("--full", action="store_true", help="the shipped cases at their resolution: minutes (2.5 on two cores)")
     verify.add_argument("--out", metavar="DIR", help="study directory (default studies/verify-quick or -full)")
     cluster_args(verify)
     verify.set_defaults(func=_cmd_verify)
