@@ -327,6 +327,30 @@ def test_results_table_and_report(study):
         assert list(csv.reader(f)) == table
 
 
+@pytest.mark.validation
+def test_a_new_output_is_collected_from_the_finished_runs(study):
+    """A [[collect]] entry added to a finished study: the finished runs are not run again,
+    the new output is read from their files."""
+    import dataclasses
+
+    from taichi_sph.study import study_tasks
+    from taichi_sph.study.task import stored_result
+
+    spec = study["spec"]
+    extra = Collect("p_max_steps", "summary.json", "particles_final")
+    wider = dataclasses.replace(spec, collect=[*spec.collect, extra])
+    tasks = [t for t in study_tasks(wider, study["out"], arch="cpu") if BAD_VALUE not in t.name]
+    summaries = {t.name: os.stat(Path(t.run_dir) / "summary.json").st_mtime_ns for t in tasks}
+    for task in tasks:
+        res = stored_result(task)
+        assert res is not None and res["status"] == "done", res
+        assert res["outputs"]["p_max_steps"] > 0 and "collected again" in res["message"]
+        before = next(r for r in study["rows"] if r["run"] == task.name)
+        assert res["outputs"]["torque"] == before["torque"] and res["wall_clock_s"] == before["wall_clock_s"]
+        assert os.stat(Path(task.run_dir) / "summary.json").st_mtime_ns == summaries[task.name]  # not run
+        assert stored_result(task)["identity"] == res["identity"]  # stored: found as it is next time
+
+
 def test_study_error_is_a_case_error():
     with pytest.raises(StudyError, match="expected at least one key to vary"):
         parse_study(_study(vary={}))

@@ -44,6 +44,8 @@ def study_plots(study_dir: Path, meta: dict, tasks, results) -> list[Path]:
     plt = _plt()
     out = Path(study_dir) / PLOT_DIR
     out.mkdir(exist_ok=True)
+    for old in out.glob("*_vs_*.png"):  # the plots of outputs or keys the study no longer has
+        old.unlink()
     paths = []
     keys = meta["keys"]
     done = [(t, r) for t, r in zip(tasks, results) if r is not None and r["status"] == "done"]

@@ -102,15 +102,27 @@ _TAICHI = threading.Lock()  # one Taichi runtime per process: runs of one worker
 
 
 def stored_result(task: RunTask) -> dict | None:
-    """The result a previous study wrote for exactly this run, or None."""
+    """The result a previous study wrote for exactly this run, or None.  A finished run whose
+    identity differs only in the outputs asked for (a [[collect]] entry added or changed) has
+    them collected again from its files, without running it, and stored."""
     path = Path(task.run_dir) / RESULT_FILE
     try:
         data = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    if data.get("identity") != json.loads(json.dumps(task.identity())):
+    have, want = data.get("identity"), json.loads(json.dumps(task.identity()))
+    if have == want:
+        return data
+    if not isinstance(have, dict) or data.get("status") != "done" or task.validate:
         return None
-    return data
+    if {k: v for k, v in have.items() if k != "collect"} != {k: v for k, v in want.items() if k != "collect"}:
+        return None
+    result = _finish(task, Path(task.run_dir), time.perf_counter())
+    result["wall_clock_s"] = data.get("wall_clock_s")  # the run's, not the collecting's
+    if result["status"] == "done":
+        result["message"] = "reached the end time (outputs collected again)"
+    _write_result(task, result)
+    return {**result, "identity": want}
 
 
 def _write_result(task: RunTask, result: dict) -> None:
