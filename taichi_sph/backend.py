@@ -63,15 +63,22 @@ def vulkan_device_types() -> list[int] | None:
         return None
 
 
+SOFTWARE_VULKAN_ENV = "TAICHI_SPH_SOFTWARE_VULKAN"  # "1": --arch gpu runs on a software Vulkan device
+
+
 def _resolve_gpu() -> object | None:
     """The first GPU backend this Taichi build supports, or None.  Vulkan counts only with a
-    hardware device: Mesa's software rasteriser (lavapipe) is slower than the CPU backend."""
+    hardware device: Mesa's software rasteriser (lavapipe) is slower than the CPU backend.
+    With TAICHI_SPH_SOFTWARE_VULKAN=1 Vulkan is the GPU backend, software device or not: the
+    GPU code path (the same kernels and parallel binning as on a GPU) checked where no GPU
+    is (tests/test_gpu_path.py)."""
     from taichi.lang.misc import is_arch_supported
 
     ti.set_logging_level(ti.ERROR)  # a missing driver is the expected answer, not a warning
-    for arch in (ti.cuda, ti.metal, ti.vulkan):
+    software = os.environ.get(SOFTWARE_VULKAN_ENV) == "1"
+    for arch in ((ti.vulkan,) if software else (ti.cuda, ti.metal, ti.vulkan)):
         try:
-            if arch == ti.vulkan:
+            if arch == ti.vulkan and not software:
                 types = vulkan_device_types()
                 if types is not None and all(t == VK_CPU_DEVICE for t in types):
                     continue

@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -247,11 +248,17 @@ def study(tmp_path_factory):
     child = subprocess.Popen([sys.executable, "-m", "taichi_sph", "study", str(path), "--out", str(out),
                               "--workers", "2", "--threads", "1", "--arch", "cpu"], cwd=ROOT,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # Ctrl-C once the study reports its first finished run (its dispatch loop is running)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(child.stderr.readline, "")), daemon=True)
+    reader.start()
     deadline = time.monotonic() + 240
-    while not glob.glob(str(out / "runs" / "*" / "study_result.json")) and time.monotonic() < deadline:
-        time.sleep(0.2)
+    while not any(" 1 done" in ln or " 1 failed" in ln for ln in lines) and time.monotonic() < deadline:
+        time.sleep(0.1)
     os.killpg(child.pid, signal.SIGINT)
-    stdout, stderr = child.communicate(timeout=120)
+    child.wait(timeout=120)
+    reader.join(timeout=10)
+    stdout, stderr = child.stdout.read(), "".join(lines)
     before = {Path(p).parent.name: os.stat(p).st_mtime_ns for p in glob.glob(str(out / "runs/*/study_result.json"))}
     # 2. the same study again, from Python: only the missing runs
     tallies = []

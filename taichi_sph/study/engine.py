@@ -118,8 +118,8 @@ def _client(client, scheduler: str | None, workers: int | None):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                                    memory_limit=0, silence_logs=logging.ERROR)
     finally:
-        if main:
-            signal.signal(signal.SIGINT, old)
+        if main:  # Ctrl-C stops the study even where it was started with SIGINT ignored (cmd &)
+            signal.signal(signal.SIGINT, signal.default_int_handler if old == signal.SIG_IGN else old)
     c = Client(cluster)
     return c, [c, cluster], threads, n
 

@@ -51,8 +51,11 @@ def load_type(dim: int):
     ``contacts`` (elements within h_n), ``heat`` into the fluid [W], and over the shear
     contacts (d < h_t of a no-slip wall) ``shear_contacts`` and the sums of |tau_w| [Pa],
     u_tau [m/s] and y+."""
-    return ti.types.struct(force=ti.types.vector(dim, float), torque=ti.types.vector(3, float), contacts=ti.i32,
-                           heat=float, shear_contacts=ti.i32, shear_sum=float, utau_sum=float, yplus_sum=float)
+    # the counts are reals: an integer atomic add taken by some invocations only made the last,
+    # partly filled workgroup of the force loop drop its writes on Vulkan (Mesa's lavapipe,
+    # Taichi 1.7); exact up to 2^24 contacts per wall in f32
+    return ti.types.struct(force=ti.types.vector(dim, float), torque=ti.types.vector(3, float), contacts=float,
+                           heat=float, shear_contacts=float, shear_sum=float, utau_sum=float, yplus_sum=float)
 
 
 def contact_type(dim: int):
@@ -104,7 +107,7 @@ class WallInteraction:
     def clear_loads(self):
         for w in range(self.n_walls):
             self.loads[w] = ti.Struct(force=ti.Vector.zero(float, self.dim), torque=ti.Vector.zero(float, 3),
-                                      contacts=0, heat=0.0, shear_contacts=0, shear_sum=0.0, utau_sum=0.0,
+                                      contacts=0.0, heat=0.0, shear_contacts=0.0, shear_sum=0.0, utau_sum=0.0,
                                       yplus_sum=0.0)
         self.max_rate[None] = 0.0
 
@@ -199,13 +202,13 @@ class WallInteraction:
                 out.force += c.force
                 self.loads[w].force -= c.force
                 self.loads[w].torque += self.torque(self.state.x[i] - c.d * c.n - self.ref[w], -c.force)
-                self.loads[w].contacts += c.touching
+                self.loads[w].contacts += ti.cast(c.touching, float)
             if ti.static(self.no_slip):
                 if c.sheared:
                     self.loads[w].shear_sum += c.tau
                     self.loads[w].utau_sum += c.u_tau
                     self.loads[w].yplus_sum += c.y_plus
-                    self.loads[w].shear_contacts += 1
+                    self.loads[w].shear_contacts += 1.0
                     ti.atomic_max(self.max_rate[None], c.rate)
                     if c.d < nearest:
                         nearest = c.d
