@@ -26,7 +26,7 @@ pytestmark = pytest.mark.validation  # two builds and 60 steps on a software GPU
 ROOT = Path(__file__).resolve().parents[1]
 STEPS = 60
 # 800 elements: not a multiple of the 128-wide workgroups, so the last one is partly filled
-OVERRIDES = ["method.element_size=0.05"]
+OVERRIDES = ["method.element_size=0.05", "output.wall_loads=true"]
 
 RUN = textwrap.dedent("""\
     import sys, numpy as np
@@ -41,6 +41,8 @@ RUN = textwrap.dedent("""\
     out["x"], out["v"], out["rho"] = sim.positions()[order], sim.velocities()[order], sim.densities()[order]
     out["fy"] = np.array(sim.wall_forces()["tank"][1])
     out["contacts"] = np.array(sim.wall_contacts()["tank"])
+    maps = sim.wall_load_maps()["tank"]  # the contact list: an index from an integer atomic
+    out["map_force"], out["map_contacts"] = maps["force"].sum(axis=0), np.array(maps["contacts"].sum())
     np.savez(sys.argv[2], **out)
     """)
 
@@ -90,4 +92,13 @@ def test_vulkan_agrees_with_the_cpu(runs):
     assert np.abs(vk["v"] - cpu["v"]).max() < 1e-3 * np.abs(cpu["v"]).max()
     assert np.abs(vk["rho"] - cpu["rho"]).max() < 1e-2  # kg/m3 of 1000
     assert float(vk["contacts"]) == float(cpu["contacts"])
+
+
+def test_the_wall_load_maps_agree(runs):
+    """The per-face loads come from a list of contacts filled through an integer atomic taken
+    by the touching elements only: every contact is in it on Vulkan too."""
+    cpu, vk = runs
+    assert float(vk["map_contacts"]) == float(cpu["map_contacts"]) == float(cpu["contacts"])
+    scale = np.abs(cpu["map_force"]).max()
+    assert np.abs(vk["map_force"] - cpu["map_force"]).max() < 1e-4 * scale
     assert abs(float(vk["fy"]) - float(cpu["fy"])) < 1e-4 * abs(float(cpu["fy"]))
