@@ -479,16 +479,27 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "<dict>") -> 
     return raw
 
 
+def _file_tables(raw: dict):
+    """The tables of a raw case that name a file (a wall's mesh, a motion's table)."""
+    for item in raw.get("walls", []):
+        for table in (item, item.get("motion")):
+            if isinstance(table, dict) and isinstance(table.get("file"), str):
+                yield table
+
+
 def absolute_paths(config) -> dict:
     """The raw case with file paths made absolute, so that a copy elsewhere (the run folder,
     a checkpoint) still runs."""
     raw = copy.deepcopy(config.raw)
-    for item in raw.get("walls", []):
-        for table in (item, item.get("motion")):
-            if isinstance(table, dict) and isinstance(table.get("file"), str):
-                f = Path(table["file"])
-                table["file"] = str(f if f.is_absolute() else (Path(config.base_dir) / f).resolve())
+    for table in _file_tables(raw):
+        f = Path(table["file"])
+        table["file"] = str(f if f.is_absolute() else (Path(config.base_dir) / f).resolve())
     return raw
+
+
+def input_files(config) -> list[Path]:
+    """Every file the case reads besides itself, absolute."""
+    return [Path(t["file"]) for t in _file_tables(absolute_paths(config))]
 
 
 def first_difference(a, b, at: str = "") -> str | None:

@@ -38,13 +38,14 @@ def study_tasks(study: Study, study_dir, arch: str = "auto", precision: str = "f
                 threads: int | None = None) -> list[RunTask]:
     """The runs of `study`, their directories under ``study_dir/runs``."""
     runs = Path(study_dir).resolve() / "runs"
-    code, inputs = code_digest(), inputs_digest(study.case)
+    code = code_digest()
     tasks = []
     for i, point in enumerate(study.points()):
-        name = _run_name(i, point)
-        tasks.append(RunTask(name=name, case=str(study.case), overrides=study.overrides(point),
+        name, overrides = _run_name(i, point), study.overrides(point)
+        tasks.append(RunTask(name=name, case=str(study.case), overrides=overrides,
                              run_dir=str(runs / name), params=point, collect=list(study.collect), arch=arch,
-                             precision=precision, threads=threads, code=code, inputs=inputs))
+                             precision=precision, threads=threads, code=code,
+                             inputs=inputs_digest(study.case, overrides)))
     return tasks
 
 

@@ -69,26 +69,24 @@ def code_digest() -> str:
     return h.hexdigest()
 
 
-def inputs_digest(case, extra_dirs=()) -> str:
-    """SHA-256 of a case file, the wall files it names (``[[walls]] file``, relative to it) and
-    every file under `extra_dirs` (the reference data of a validation): an edited input makes
-    the runs that read it run again."""
-    from ..config import tomllib
+def inputs_digest(case, overrides=(), extra_dirs=()) -> str:
+    """SHA-256 of a case file, every file the case with its overrides names (a wall's mesh, a
+    motion table: :func:`taichi_sph.config.input_files`) and every file
+    under `extra_dirs` (the reference data of a validation): an edited input makes the runs
+    that read it run again.  A case that does not load counts with its own text only (its
+    run fails before reading anything)."""
+    from ..config import input_files, load
+    from ..errors import CaseError
 
     case = Path(case)
-    h = hashlib.sha256()
     files = [case]
     try:
-        raw = tomllib.loads(case.read_text())
-    except (OSError, ValueError):
-        raw = {}
-    walls = raw.get("walls", []) if isinstance(raw.get("walls"), list) else []
-    for w in walls:
-        f = w.get("file") if isinstance(w, dict) else None
-        if isinstance(f, str):
-            files.append(case.parent / f)
+        files += input_files(load(case, list(overrides)))
+    except CaseError:
+        pass
     for d in extra_dirs:
         files += sorted(p for p in Path(d).rglob("*") if p.is_file())
+    h = hashlib.sha256()
     for f in files:
         try:
             data = f.read_bytes()

@@ -49,7 +49,8 @@ def verify_tasks(study_dir, quick: bool = True, arch: str = "auto", precision: s
     return [RunTask(name=n, case=str(CASES_DIR / f"{n}.toml"), overrides=list(QUICK[n]) if quick else [],
                     run_dir=str(study_dir / "runs" / n), validate=True, plot=str(study_dir / "plots" / f"{n}.png"),
                     arch=arch, precision=precision, threads=threads, code=code,
-                    inputs=inputs_digest(CASES_DIR / f"{n}.toml", [CASES_DIR / "data"])) for n in names]
+                    inputs=inputs_digest(CASES_DIR / f"{n}.toml", QUICK[n] if quick else [], [CASES_DIR / "data"]))
+            for n in names]
 
 
 def write_checks(study_dir, tasks, results) -> Path:
