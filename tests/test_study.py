@@ -328,6 +328,7 @@ def test_results_table_and_report(study):
     assert "<td>failed</td>" in page
     # rebuilt from the finished runs: the same table
     (out / "report.html").unlink()
+    (out / "results.csv").unlink()
     code, stdout, _ = _cli(["study", "--report", str(out)])
     assert code == 0 and (out / "report.html").is_file()
     with open(out / "results.csv") as f:
@@ -355,7 +356,9 @@ def test_a_new_output_is_collected_from_the_finished_runs(study):
         before = next(r for r in study["rows"] if r["run"] == task.name)
         assert res["outputs"]["torque"] == before["torque"] and res["wall_clock_s"] == before["wall_clock_s"]
         assert os.stat(Path(task.run_dir) / "summary.json").st_mtime_ns == summaries[task.name]  # not run
-        assert stored_result(task)["identity"] == res["identity"]  # stored: found as it is next time
+        stored = json.loads((Path(task.run_dir) / "study_result.json").read_text())
+        assert stored["identity"] == json.loads(json.dumps(task.identity()))  # stored with the new outputs
+        assert stored["outputs"]["p_max_steps"] == res["outputs"]["p_max_steps"]
 
 
 def test_study_error_is_a_case_error():

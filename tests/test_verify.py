@@ -15,6 +15,9 @@ from PIL import Image
 from taichi_sph.cli import main
 from taichi_sph.validation import VALIDATION_CASES
 
+GRADED = {"dam_break_2d": 2, "hydrostatic_tank_2d": 6, "poiseuille_2d": 7, "couette_2d": 6,
+          "turbulent_channel_2d": 7, "heated_plate_2d": 4, "heated_channel_2d": 2}  # 34 checks
+
 pytestmark = pytest.mark.validation  # seven coarse or short runs on two workers: ~80 s on two cores
 
 
@@ -33,7 +36,9 @@ def test_every_check_passes(verified):
         rows = list(csv.DictReader(f))
     assert {r["case"] for r in rows} == set(VALIDATION_CASES)
     graded = [r for r in rows if r["verdict"] != "info"]
-    assert graded and all(r["verdict"] == "PASS" for r in graded), [r for r in graded if r["verdict"] != "PASS"]
+    assert all(r["verdict"] == "PASS" for r in graded), [r for r in graded if r["verdict"] != "PASS"]
+    per_case = {name: sum(r["case"] == name for r in graded) for name in VALIDATION_CASES}
+    assert per_case == GRADED, per_case  # no check quietly turned into an info line
     lines = verified["stdout"].splitlines()
     for name in VALIDATION_CASES:
         (line,) = [ln for ln in lines if ln.strip().startswith(name + " ")]

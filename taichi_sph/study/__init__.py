@@ -20,7 +20,7 @@ import re
 from pathlib import Path
 
 from .engine import StudyProgress, default_workers, run_tasks
-from .results import public, read_plan, write_plan, write_results
+from .results import read_plan, write_plan, write_results
 from .spec import Collect, Study, StudyError, load_study, parse_study
 from .task import RunTask, code_digest, inputs_digest
 
@@ -57,7 +57,6 @@ def _meta(study: Study) -> dict:
 def _rows(meta, tasks, results) -> list[dict]:
     rows = []
     for task, res in zip(tasks, results):
-        res = public(res) or {"status": "pending", "outputs": {}, "message": "", "wall_clock_s": None}
         row = {"run": task.name, **task.params}
         row.update({c.name: res["outputs"].get(c.name) for c in meta["collect"]})
         row.update(status=res["status"], wall_clock_s=res.get("wall_clock_s"), message=res.get("message", ""),
@@ -112,12 +111,11 @@ def rebuild_report(study_dir) -> Path:
 
     meta, tasks = read_plan(study_dir)
     results = finished_results(tasks)
+    write_results(study_dir, meta, tasks, results)
     if meta.get("kind") == "verify":
         from .verify import write_checks
 
-        write_results(study_dir, meta, tasks, results)
         write_checks(study_dir, tasks, results)
         return write_verify_report(study_dir, meta, tasks, results)
-    write_results(study_dir, meta, tasks, results)
     return write_study_report(study_dir, meta, tasks, results)
 

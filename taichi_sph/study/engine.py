@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass
 
 from ..errors import CaseError
-from .task import RunTask, execute, stored_result
+from .task import RunTask, execute, outcome, stored_result
 
 
 def default_workers() -> int:
@@ -40,21 +40,27 @@ class Tally:
     skipped: int = 0
     done: int = 0
     failed: int = 0
-    running: int = 0
+    slots: int = 0  # runs that can go at once
     started: float = 0.0  # perf_counter of the first dispatch
-    finished_here: int = 0  # runs finished in this session (for the ETA)
 
     @property
     def remaining(self) -> int:
         return self.total - self.skipped - self.done - self.failed
 
+    @property
+    def running(self) -> int:
+        return min(self.slots, self.remaining)
+
     def eta_s(self, now: float) -> float | None:
-        if not self.finished_here:
+        """Wall-clock time still needed [s] at the pace of the runs finished in this call."""
+        finished_here = self.done + self.failed  # the skipped ones took no time now
+        if not finished_here:
             return None
-        return (now - self.started) / self.finished_here * self.remaining
+        return (now - self.started) / finished_here * self.remaining
 
 
 def _hms(s: float) -> str:
+    """1h02m, 3m05s, 42s (runner._duration's h:mm:ss would import Taichi into this process)."""
     s = int(round(s))
     return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else (f"{s // 60}m{s % 60:02d}s" if s >= 60 else f"{s}s")
 
@@ -160,7 +166,6 @@ def run_tasks(tasks: list[RunTask], client=None, scheduler: str | None = None, w
     for i, task in enumerate(tasks):
         old = stored_result(task)
         if old is not None and (old["status"] == "done" or not retry_failed):
-            old["skipped"] = True
             results[i] = old
             tally.skipped += 1
         else:
@@ -187,8 +192,7 @@ def _dispatch(tasks, todo, results, tally, client, scheduler, workers, on_result
                 task.threads = threads
             futures[client.submit(execute, task, key=f"taichi-sph-{task.name}-{time.time_ns()}", pure=False,
                                   retries=0)] = i
-        tally.started = time.perf_counter()
-        tally.running = min(slots, len(futures))
+        tally.started, tally.slots = time.perf_counter(), slots
         if progress:
             progress(tally)
         for fut in as_completed(futures):
@@ -196,15 +200,10 @@ def _dispatch(tasks, todo, results, tally, client, scheduler, workers, on_result
             try:
                 res = fut.result()
             except Exception as exc:  # noqa: BLE001 - the worker died (KilledWorker) or could not run it
-                res = {"name": tasks[i].name, "params": tasks[i].params, "status": "failed",
-                       "message": f"the worker failed: {type(exc).__name__}: {exc}",
-                       "outputs": {c.name: None for c in tasks[i].collect}, "wall_clock_s": None,
-                       "run_dir": tasks[i].run_dir}
+                res = outcome(tasks[i], "failed", f"the worker failed: {type(exc).__name__}: {exc}", None)
             results[i] = res
             tally.done += res["status"] == "done"
             tally.failed += res["status"] != "done"
-            tally.finished_here += 1
-            tally.running = min(slots, tally.remaining)
             if on_result:
                 on_result(res, results)
             if progress:

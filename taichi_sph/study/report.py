@@ -16,17 +16,9 @@ from pathlib import Path
 
 from .results import results_rows
 
+from ..validation_plots import DPI, SIZE, _plt
+
 PLOT_DIR = "plots"
-SIZE, DPI = (6.4, 4.2), 100
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _slug(text: str) -> str:

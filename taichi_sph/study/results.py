@@ -114,10 +114,3 @@ def write_results(study_dir, meta: dict, tasks: list[RunTask], results: list) ->
     path = Path(study_dir) / RESULTS_FILE
     atomic_write(path, buf.getvalue().encode())
     return path
-
-
-def public(result: dict | None) -> dict | None:
-    """A result as :func:`taichi_sph.study.run_study` returns it (without the stored identity)."""
-    if result is None:
-        return None
-    return {k: v for k, v in result.items() if k not in ("identity", "skipped")}

@@ -6,9 +6,9 @@ verification study, validates the run and draws its plot.  The outcome is writte
 ``RUN_DIR/study_result.json`` last, so a run directory without that file is unfinished
 (an interrupted study runs it again).  Nothing raises: a run that fails is a result with
 ``status = "failed"`` and the reason in ``message`` (stored, so that the next call of the
-study does not run it again), except a run stopped by SIGINT or SIGTERM (only possible when
-:func:`execute` runs in a main thread; a Dask worker runs it in a thread of its own and its
-process ignores SIGINT): not stored.
+study does not run it again).  A Dask worker runs a task in a thread of its own, where the
+runner installs no signal handlers, and its process ignores SIGINT: a study is stopped from
+the process that dispatches it (:mod:`taichi_sph.study.engine`).
 
 A stored result counts only for the same run of the same code: :meth:`RunTask.identity`
 holds the case file, the overrides, the backend, the outputs asked for, a digest of the
@@ -130,9 +130,12 @@ def _write_result(task: RunTask, result: dict) -> None:
     atomic_write(Path(task.run_dir) / RESULT_FILE, (json.dumps(data, indent=2) + "\n").encode())
 
 
-def _outcome(task: RunTask, status: str, message: str, start: float, outputs=None, **extra) -> dict:
+def outcome(task: RunTask, status: str, message: str, start: float | None, outputs=None, **extra) -> dict:
+    """A result dict (see :func:`execute`); start: perf_counter at the run's start, None when
+    its wall clock is unknown (the worker died)."""
+    wall = None if start is None else time.perf_counter() - start
     return {"name": task.name, "params": task.params, "status": status, "message": message,
-            "outputs": outputs or {c.name: None for c in task.collect}, "wall_clock_s": time.perf_counter() - start,
+            "outputs": outputs or {c.name: None for c in task.collect}, "wall_clock_s": wall,
             "run_dir": task.run_dir, **extra}
 
 
@@ -154,12 +157,10 @@ def _execute(task: RunTask) -> dict:
         shutil.rmtree(run_dir)  # an unfinished or outdated run: start it again from nothing
     run_dir.mkdir(parents=True)
     result = _run(task, run_dir, start)
-    if result.pop("unfinished", False):
-        return result  # stopped by a signal (Ctrl-C reaches the workers too): no result, run it next time
     try:
         _write_result(task, result)
     except Exception as exc:  # noqa: BLE001 - a full disk is this run's failure, not the study's
-        result = _outcome(task, "failed", f"could not write {RESULT_FILE}: {exc}", start)
+        result = outcome(task, "failed", f"could not write {RESULT_FILE}: {exc}", start)
     return result
 
 
@@ -170,7 +171,7 @@ def _run(task: RunTask, run_dir: Path, start: float) -> dict:
     try:
         config = load(task.case, task.overrides)
     except CaseError as exc:
-        return _outcome(task, "failed", str(exc), start)
+        return outcome(task, "failed", str(exc), start)
     try:
         from ..runner import run_case
         from ..simulation import Simulation
@@ -179,12 +180,9 @@ def _run(task: RunTask, run_dir: Path, start: float) -> dict:
             sim = Simulation(config, arch=task.arch, precision=task.precision)
         summary = run_case(sim, run_dir)
     except Exception as exc:  # noqa: BLE001 - the study goes on; the reason is the result
-        return _outcome(task, "failed", f"{type(exc).__name__}: {exc}", start)
-    if summary["stopped"] in ("interrupted", "terminated"):
-        return _outcome(task, "failed", f"run stopped ({summary['stopped']}): {summary['message']}", start,
-                        unfinished=True)
+        return outcome(task, "failed", f"{type(exc).__name__}: {exc}", start)
     if summary["stopped"] != "end_time":
-        return _outcome(task, "failed", f"run stopped ({summary['stopped']}): {summary['message']}", start)
+        return outcome(task, "failed", f"run stopped ({summary['stopped']}): {summary['message']}", start)
     return _finish(task, run_dir, start)
 
 
@@ -198,25 +196,25 @@ def _finish(task: RunTask, run_dir: Path, start: float) -> dict:
         try:
             report = evaluate(run_dir)
         except Exception as exc:  # noqa: BLE001 - stored as this run's failure
-            return _outcome(task, "failed", f"validation: {type(exc).__name__}: {exc}", start)
+            return outcome(task, "failed", f"validation: {type(exc).__name__}: {exc}", start)
         validation_result = report.result
         extra = {"checks": [{"name": c.name, "measured": c.measured, "criterion": c.criterion, "verdict": c.verdict,
                              "value": c.value, "note": c.note} for c in report.checks],
-                 "passed": report.passed, "title": report.title, "report": report.text()}
+                 "passed": report.passed, "report": report.text()}
         if task.plot:
             try:
                 from ..validation_plots import plot_run
 
                 extra["plot"] = str(plot_run(run_dir, task.plot, report))
             except Exception as exc:  # noqa: BLE001 - a plot that fails is a failed verification
-                return _outcome(task, "failed", f"plot: {type(exc).__name__}: {exc}", start, **extra)
+                return outcome(task, "failed", f"plot: {type(exc).__name__}: {exc}", start, **extra)
     outputs = {}
     for item in task.collect:
         try:
             outputs[item.name] = collect(run_dir, item if isinstance(item, Collect) else Collect(**item),
                                          validation_result)
         except CollectError as exc:
-            return _outcome(task, "failed", str(exc), start, **extra)
+            return outcome(task, "failed", str(exc), start, **extra)
         except Exception as exc:  # noqa: BLE001 - stored as this run's failure
-            return _outcome(task, "failed", f"[[collect]] '{item.name}': {type(exc).__name__}: {exc}", start, **extra)
-    return _outcome(task, "done", "reached the end time", start, outputs, **extra)
+            return outcome(task, "failed", f"[[collect]] '{item.name}': {type(exc).__name__}: {exc}", start, **extra)
+    return outcome(task, "done", "reached the end time", start, outputs, **extra)
