@@ -359,17 +359,18 @@ def _cmd_info(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from .validation import main as validate_main
+    from .validation import report_or_error
 
     run_dir = Path(args.run_dir)
-    if not (run_dir / "summary.json").is_file():
-        raise CaseError(f"{run_dir}: not a run directory (no summary.json)")
-    code = validate_main([str(run_dir)])
-    if args.plot is not None and code in (0, 1):
+    report = report_or_error(run_dir)  # "not a run directory", ... on stderr
+    if report is None:
+        return 2
+    print(report.text())
+    if args.plot is not None:
         from .validation_plots import plot_run
 
-        print(plot_run(run_dir, args.plot or None))
-    return code
+        print(plot_run(run_dir, args.plot or None, report))
+    return 0 if report.passed else 1
 
 
 def _study_summary(rows: list, out: Path) -> str:
@@ -386,9 +387,8 @@ def _study_interrupted(out: Path) -> int:
     from .study.results import finished_results, read_plan
 
     try:
-        done = sum(r is not None for r in finished_results(read_plan(out)[1]))
-        total = len(read_plan(out)[1])
-        what = f"{done} of {total} runs complete"
+        results = finished_results(read_plan(out)[1])
+        what = f"{sum(r is not None for r in results)} of {len(results)} runs complete"
     except (ValueError, OSError):
         what = "the finished runs are kept"
     _error(f"study interrupted: {what} in {out}; run the same command again to run the rest")

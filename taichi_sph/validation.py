@@ -685,16 +685,24 @@ def main(argv=None) -> int:
     if len(argv) != 1:
         print(__doc__.strip())
         return 2
-    try:
-        report = evaluate(argv[0])
-    except (ValueError, OSError, KeyError) as exc:
-        text = f"{exc.filename}: {exc.strerror}" if isinstance(exc, OSError) and exc.filename else str(exc)
-        if isinstance(exc, KeyError):
-            text = f"{argv[0]}: a file of the run lacks the column or key {exc}"
-        print(f"taichi-sph: error: {text}", file=sys.stderr)
+    report = report_or_error(argv[0])
+    if report is None:
         return 2
     print(report.text())
     return 0 if report.passed else 1
+
+
+def report_or_error(run_dir) -> Report | None:
+    """:func:`evaluate`, or None after one line ``taichi-sph: error: ...`` on stderr for a run
+    that cannot be compared."""
+    try:
+        return evaluate(run_dir)
+    except (ValueError, OSError, KeyError) as exc:
+        text = f"{exc.filename}: {exc.strerror}" if isinstance(exc, OSError) and exc.filename else str(exc)
+        if isinstance(exc, KeyError):
+            text = f"{run_dir}: a file of the run lacks the column or key {exc}"
+        print(f"taichi-sph: error: {text}", file=sys.stderr)
+        return None
 
 
 if __name__ == "__main__":

@@ -33,11 +33,6 @@ def _plt():
     return plt
 
 
-def rows(path: Path) -> list[dict]:
-    with open(path) as f:
-        return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
-
-
 def figure():
     fig, ax = _plt().subplots(figsize=SIZE, dpi=DPI)
     return fig, ax
@@ -105,8 +100,10 @@ def plot_hydrostatic(run_dir: Path, report, out: Path) -> None:
     centre = 0.5 * (block.min[0] + block.max[0])
     edges = np.arange(0.0, depth + s0, s0)
     per_frame = []  # deviation from rho g (H - z) of each element, binned, per frame [of rho g H]
+    frame_times = []
     for t, x, data in V._frame_data(run_dir, "pressure"):
         if t > settle:
+            frame_times.append(t)
             sel = np.abs(x[:, 0] - centre) < 0.1
             dev = (data["pressure"][sel] - rho * g * (depth - x[sel, 1])) / scale
             k = np.digitize(x[sel, 1], edges) - 1
@@ -137,8 +134,7 @@ def plot_hydrostatic(run_dir: Path, report, out: Path) -> None:
             label=f"|x - {centre:g}| < 0.1 m: mean of the frames")
     a2.plot(pe, pz, "o", color="tab:red", ms=7, mfc="none", mew=1.5, label="probes: mean every 0.01 s")
     # the probes at the frames' times only: the frames sample the ringing unevenly
-    hist = [h for h in rows(run_dir / "probes.csv") if h["time"] > settle]
-    frame_times = [t for t, _, _ in V._frame_data(run_dir) if t > settle]
+    hist = [h for h in V._read_rows(run_dir / "probes.csv") if h["time"] > settle]
     at_frames = [h for h in hist if any(abs(h["time"] - t) < 1e-9 for t in frame_times)]
     pf = [100 * (np.mean([h[name] for h in at_frames]) - rho * g * (depth - p["z"])) / scale
           for name, p in probes.items()]
@@ -211,11 +207,9 @@ def plot_channel(run_dir: Path, report, out: Path) -> None:
     """Left: each wall's u_tau history against sqrt(g delta); right: the law of the wall, u+
     against y+ of every element of the last frame (the first layer, within h_t of a wall,
     marked), with u_tau the window's mean, against u+ = y+ and u+ = ln(E y+) / kappa."""
-    from .walls.wall_laws import KAPPA, LOG_LAW_E
-
     r = report.result
     case = load(run_dir / "case.toml")
-    hist = rows(run_dir / "walls.csv")
+    hist = V._read_rows(run_dir / "walls.csv")
     t = np.array([h["time"] for h in hist])
     exact = r["u_tau_exact"]
     fig, (ax, al) = _plt().subplots(1, 2, figsize=SIZE, dpi=DPI, gridspec_kw={"width_ratios": [1.2, 1]})
@@ -243,7 +237,7 @@ def plot_channel(run_dir: Path, report, out: Path) -> None:
     y_plus, u_plus = dist * u_tau / nu, flow / u_tau
     first = dist < h_t
     wall = case.walls[0]
-    kappa, e = getattr(wall, "kappa", KAPPA), getattr(wall, "log_law_e", LOG_LAW_E)
+    kappa, e = wall.kappa, wall.log_law_e
     yy = np.logspace(0, np.log10(max(2.0, 1.5 * y_plus.max())), 100)
     y_v = min(w.viscous_sublayer_y_plus for w in case.walls)
     al.plot(yy[yy < 1.2 * y_v], yy[yy < 1.2 * y_v], "--", color="k", lw=1, label="u+ = y+")
@@ -291,7 +285,7 @@ def plot_heated_channel(run_dir: Path, report, out: Path) -> None:
     t_f = np.array([f[0] for f in frames])
     e = np.array([mass * case.fluid.specific_heat * float(np.sum(f[2]["temperature"].astype(float)))
                   for f in frames])
-    hist = rows(run_dir / "walls.csv")
+    hist = V._read_rows(run_dir / "walls.csv")
     t = np.array([h["time"] for h in hist])
     q = sum(np.array([h[f"{w.name}.heat"] for h in hist]) for w in case.walls)
     heat = np.concatenate([[0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * np.diff(t))])
