@@ -13,7 +13,7 @@ turbulent_channel, heated_plate, heated_channel) against the references in cases
 The plots are :mod:`taichi_sph.validation_plots`' (``taichi-sph validate RUN_DIR --plot``
 draws the same for one run; ``taichi-sph verify --full`` runs all the cases on a Dask cluster
 and writes them into its report).  The runs take 6 s to
-2.5 min each on two CPU cores, about 6 min together.
+2.5 min each on two CPU cores, 4.5 to 6 min together (docs/validation.md).
 """
 
 from __future__ import annotations

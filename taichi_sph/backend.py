@@ -63,13 +63,14 @@ def vulkan_device_types() -> list[int] | None:
         return None
 
 
-SOFTWARE_VULKAN_ENV = "TAICHI_SPH_SOFTWARE_VULKAN"  # "1": --arch gpu runs on a software Vulkan device
+SOFTWARE_VULKAN_ENV = "TAICHI_SPH_SOFTWARE_VULKAN"  # "1": gpu and auto run on Vulkan, software device or not
 
 
 def _resolve_gpu() -> object | None:
     """The first GPU backend this Taichi build supports, or None.  Vulkan counts only with a
     hardware device: Mesa's software rasteriser (lavapipe) is slower than the CPU backend.
-    With TAICHI_SPH_SOFTWARE_VULKAN=1 Vulkan is the GPU backend, software device or not: the
+    With TAICHI_SPH_SOFTWARE_VULKAN=1 Vulkan is the GPU backend (of ``gpu`` and ``auto``),
+    software device or not: the
     GPU code path (the same kernels and parallel binning as on a GPU) checked where no GPU
     is (tests/test_gpu_path.py)."""
     from taichi.lang.misc import is_arch_supported

@@ -1,4 +1,4 @@
-"""Append-only CSV files whose rows are complete or absent after a kill at any instant.
+"""Append-only CSV files that lose no row a killed process reported written.
 
 Each row goes to the file in one unbuffered ``os.write`` of the whole line (nothing waits in
 a buffer, so a killed process loses no row it reported written, and no row is split by a

@@ -19,7 +19,8 @@ Units are SI throughout; in 2D forces are per metre of depth [N/m] and masses [k
 
 Every file is complete or absent after a kill at any instant: the ``.vtp``, ``.pvd`` and
 ``.json`` files are written to a temporary name and renamed, the CSV rows are whole lines
-written unbuffered (:mod:`taichi_sph.csvlog`).  A file that cannot be written (disk full,
+written unbuffered (:mod:`taichi_sph.csvlog`; a torn last line, which only a failed write or
+a crash of the machine leaves, is dropped on resume).  A file that cannot be written (disk full,
 no permission) raises :class:`taichi_sph.errors.OutputError` naming it, with what was
 written before intact.
 This module imports neither Taichi nor VTK, so it is cheap to import; the ``.vtp``

@@ -32,7 +32,8 @@ class ParticleState:
     - ``T``    temperature minus the reference temperature T_ref [K] and ``dTdt`` its rate
                [K/s] (thermal model only; Constants.t_ref)
     - ``id``   the element's number in the seeded order (i32), carried through every reorder,
-               so an element can be followed from frame to frame and across a restart
+               so an element can be followed through :meth:`Simulation.ids` and across a restart (the
+               frames do not carry it)
     """
 
     def __init__(self, dim: int, capacity: int, real, thermal: bool = False):

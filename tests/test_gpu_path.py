@@ -2,9 +2,9 @@
 (lavapipe) runs the same kernels and the same parallel binning, scan and reordering that a
 GPU would, so a short dam break there must agree with the CPU backend to round-off.
 
-Found by this test (Taichi 1.7.4, lavapipe): an integer atomic add taken by some invocations
-only (the wall loads' contact counts) made the last, partly filled workgroup of the force
-loop drop its writes: 32 of 800 elements had no acceleration at all, not even gravity.  The
+Found by this test (Taichi 1.7.4, lavapipe): an atomic add into the i32 contact counts of the
+wall-load struct, taken by the touching elements only, made the last, partly filled
+workgroup of the force loop drop its writes: 32 of 800 elements had no acceleration at all, not even gravity.  The
 counts are reals since.  Skipped where no Vulkan device works (package mesa-vulkan-drivers).
 """
 

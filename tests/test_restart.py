@@ -58,6 +58,7 @@ def test_ids_follow_the_elements(sim2d):
     """Each element keeps its id through the reordering: after a step the elements, put back
     in id order, are where they were seeded give or take one step's travel."""
     sim2d.reset()  # sorts the elements into cell order: the ids say where each was seeded
+    assert not np.array_equal(sim2d.ids(), np.arange(sim2d.n_initial))  # the sort did move elements
     x0 = sim2d.positions()[np.argsort(sim2d.ids())]
     np.testing.assert_array_equal(x0, sim2d._initial.x.astype(x0.dtype))  # the seeding's own order
     _steps(sim2d, 3)

@@ -51,9 +51,10 @@ def load_type(dim: int):
     ``contacts`` (elements within h_n), ``heat`` into the fluid [W], and over the shear
     contacts (d < h_t of a no-slip wall) ``shear_contacts`` and the sums of |tau_w| [Pa],
     u_tau [m/s] and y+."""
-    # the counts are reals: an integer atomic add taken by some invocations only made the last,
-    # partly filled workgroup of the force loop drop its writes on Vulkan (Mesa's lavapipe,
-    # Taichi 1.7); exact up to 2^24 contacts per wall in f32
+    # the counts are reals: an atomic add into these i32 members, taken by the touching elements
+    # only, made the last, partly filled workgroup of the force loop drop its writes on Vulkan
+    # (Mesa's lavapipe, Taichi 1.7; not isolated further: the plain i32 counter of
+    # snapshot.py, taken the same way, works); exact up to 2^24 contacts per wall in f32
     return ti.types.struct(force=ti.types.vector(dim, float), torque=ti.types.vector(3, float), contacts=float,
                            heat=float, shear_contacts=float, shear_sum=float, utau_sum=float, yplus_sum=float)
 
