@@ -21,6 +21,7 @@ from .plan import constants_of, prepared_walls
 from .probes import ProbeSet
 from .seeding import seed
 from .state import ParticleState
+from .walls.bodies import BodySet
 from .walls.build import voxelise_walls
 from .walls.cutting import ThinWalls
 from .walls.field import WallSet
@@ -95,6 +96,8 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
         if cfg.output.wall_loads:
             snapshot = ContactSnapshot(interaction, state, SNAPSHOT_CONTACTS_PER_ELEMENT * n, real)
     walls = WallHost(cfg, geometry, wall_set, interaction, snapshot)
+    if any(getattr(m, "type", None) == "free" for m in motions):
+        walls.bodies = BodySet(walls, consts)
     midpoint = Midpoint(state, real)
     thin_walls = ThinWalls(dim, state, wall_set, cfg.walls, real)
     scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction)

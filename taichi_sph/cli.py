@@ -481,7 +481,7 @@ def _gui(sim, field: str, out: Path, quiet: bool = False) -> int:
         return 2
     if not quiet:
         print(f"viewer: {result['stopped']}: {result['message']} ({result['frames']} frames, {result['steps']} steps)")
-    if result["stopped"] in ("nan", "all_particles_lost", "interrupted"):
+    if result["stopped"] in ("nan", "all_particles_lost", "body_left_domain", "interrupted"):
         _error(f"run stopped ({result['stopped']}): {result['message']}")
         return 1
     return 0

@@ -5,7 +5,10 @@
     DIR/particles.pvd               VTK collection of the frames with their times
     DIR/probes.csv                  time, probe columns          every history interval
     DIR/walls.csv                   time, per wall force [N], torque [N m], contact count, heat
-                                    into the fluid [W], mean shear [Pa], u_tau [m/s], y+
+                                    into the fluid [W], mean shear [Pa], u_tau [m/s], y+; per
+                                    free body its centre of mass [m], velocity [m/s], angular
+                                    velocity [rad/s], rotation (2D angle [deg], 3D quaternion)
+                                    and, when constrained, the reactions [N, N m]
     DIR/walls/<wall>_NNNNNN.vtp     with [output] wall_loads: per-face loads every frame
     DIR/walls.pvd                   VTK collection of those
     DIR/geometry/<wall>.vtp         each wall's surface in its own frame (pose at t = 0 not applied)
@@ -194,9 +197,11 @@ class RunRecorder:
         self.probe_columns = sim.probes.columns()
         self.walls = [w.name for w in sim.config.walls]
         axes = "xyz"[: sim.dim]
+        self._bodies = sim.bodies
         wall_columns = [c for w in self.walls
                         for c in [f"{w}.f{a}" for a in axes] + [f"{w}.t{a}" for a in "xyz"] + [f"{w}.contacts"]
-                        + [f"{w}.{q}" for q in WALL_LAW_COLUMNS]]
+                        + [f"{w}.{q}" for q in WALL_LAW_COLUMNS]
+                        + [f"{w}.{q}" for q in (self._bodies.columns(w) if self._bodies else [])]]
         self._probes = self._log("probes.csv", ["time"] + self.probe_columns, rows, resume is not None)
         self._walls = self._log("walls.csv", ["time"] + wall_columns, rows, resume is not None)
         if resume is not None:
@@ -317,6 +322,8 @@ class RunRecorder:
         for w in self.walls:
             row += [fmt(f) for f in forces[w]] + [fmt(x) for x in torques[w]] + [str(contacts[w])]
             row += [fmt(heat[w]), fmt(shear[w]["shear"]), fmt(shear[w]["u_tau"]), fmt(shear[w]["y_plus"])]
+            if self._bodies and self._bodies.columns(w):
+                row += [fmt(x) for x in self._bodies.values(w)]
         self._walls.write_row(row)
 
     def write_summary(self, sim, stopped: str, message: str, wall_clock_s: float,
@@ -324,7 +331,7 @@ class RunRecorder:
         """Write ``summary.json`` (atomically) and return its contents.
 
         stopped: "running" (while it runs: a run killed outright leaves it so), "end_time",
-        "interrupted" (SIGINT, Ctrl-C), "terminated" (SIGTERM), "nan", "all_particles_lost"
+        "interrupted" (SIGINT, Ctrl-C), "terminated" (SIGTERM), "nan", "all_particles_lost", "body_left_domain"
         or "error"; extra: more keys (the last checkpoint).
         wall_clock_s: run time [s] including the first step (kernel compilation);
         particle_steps_per_second: measured after the first step (None if undefined).

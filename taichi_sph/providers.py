@@ -12,7 +12,10 @@ bit for bit and reads out as it did.
   start (summary's Mach number), the last step's dt_out and half step [s] (load maps);
 - ``walls``: per wall the pose last sent to the device (rotation, translation, velocity
   field, torque reference point: a free body's momentum will join them), the loads of the
-  last step, the largest wall-shear rate [1/s] and each element's y+.
+  last step, the largest wall-shear rate [1/s] and each element's y+;
+- ``bodies`` (only with free bodies): each body's centre of mass, velocity, rotation,
+  angular velocity and momentum, the loads of the last evaluation (the next half kick's),
+  the constraint reactions, whether it was released, and the contact loads on the walls.
 
 Not saved, because each step recomputes it before reading it: the neighbour grid, the
 midpoint densities, p/rho^2, dT/dt, the thin-wall samples.
@@ -72,10 +75,12 @@ def own_providers(sim) -> dict:
     elements = {"x": st.x, "v": st.v, "a": st.a, "rho": st.rho, "drho": st.drho, "p": st.p, "id": st.id}
     if sim.thermal:
         elements["T"] = st.T
+    bodies = {"bodies": sim.walls.bodies} if sim.walls.bodies else {}
     return {
         "clock": Clock(sim),
         "particles": FieldState({"n_active": st.n_active}, elements, count, constants={"capacity": st.capacity}),
         "stepper": FieldState({"max_speed": stp.max_speed, "max_accel": stp.max_accel, "dt_out": stp.dt_out,
                                "max_speed_seen": stp.max_speed_seen, "half_dt": stp.midpoint.half_dt}),
         "walls": WallState(sim.walls, count),
+        **bodies,
     }

@@ -110,7 +110,7 @@ def run_case(sim, out_dir, end_time: float | None = None, progress=None, resume:
 
     Returns the summary (also written to ``summary.json``, with stopped = "running" while
     the run goes on); its ``stopped`` is "end_time", "nan" (non-finite values),
-    "all_particles_lost", "interrupted" (SIGINT or KeyboardInterrupt) or "terminated"
+    "all_particles_lost", "body_left_domain" (a free body's centre of mass), "interrupted" (SIGINT or KeyboardInterrupt) or "terminated"
     (SIGTERM). Any other exception (OutputError: a file could not be written) is re-raised
     after the summary is written with stopped = "error", where it can be.
     """
@@ -189,7 +189,7 @@ def run_case(sim, out_dir, end_time: float | None = None, progress=None, resume:
             if stopped == "end_time" and ck_int:
                 write_checkpoint()  # a later --resume with a larger --end-time goes on from here
     except SimulationError as exc:
-        stopped = "all_particles_lost" if sim.n_particles == 0 else "nan"
+        stopped = getattr(exc, "stopped", None) or ("all_particles_lost" if sim.n_particles == 0 else "nan")
         message = str(exc)
     except KeyboardInterrupt:
         stopped, message = "interrupted", f"interrupted at t = {sim.time:.6g} s (step {sim.steps})"

@@ -220,26 +220,35 @@ SECTIONS = (
     ), array=True, required=False),
 )
 
-MOTION_TYPES = ("translation", "rotation", "oscillation", "table")
+MOTION_TYPES = ("translation", "rotation", "oscillation", "table", "free")
+PRESCRIBED = ("translation", "rotation", "oscillation", "table")
 
 # the [walls.motion] sub-table: its keys, and (`types`, `required_by`) which motion type takes and
 # requires which; taichi_sph.walls.motion validates it against MOTION_KEYS, derived below
-MOTION = Section("walls.motion", "Prescribed rigid motion of a wall (optional). The distance field stays in the "
-                                 "wall's own frame; the wall's velocity at the contact point enters v_rel of (2-49) "
-                                 "and (2-51..2-54). Loads and torques stay in `walls.csv`; the torque is about "
-                                 "`center` (carried with the wall's translation), or the origin without one. A plane "
-                                 "may only slide along itself: its geometry and torque reference stay, its surface "
+MOTION = Section("walls.motion", "Rigid motion of a wall (optional): prescribed (`translation`, `rotation`, "
+                                 "`oscillation`, `table`) or `free` (a rigid body moved by the fluid, gravity, "
+                                 "its contacts with the other walls and an optional spring; docs/bodies.md). The "
+                                 "distance field stays in the wall's own frame; the wall's velocity at the contact "
+                                 "point enters v_rel of (2-49) and (2-51..2-54). Loads and torques stay in "
+                                 "`walls.csv`; the torque is about `center` (carried with the wall's translation), "
+                                 "or the origin without one; a free body's about its centre of mass. A plane may "
+                                 "only slide along itself: its geometry and torque reference stay, its surface "
                                  "velocity acts.", (
-    Key("type", "choice", unit="-", doc="`translation`, `rotation`, `oscillation` (sinusoidal translation) or "
-                                        "`table` (piecewise linear poses from a file).", choices=MOTION_TYPES),
-    Key("velocity", "vec", unit="m/s", doc="translation: constant velocity.", types=("translation",)),
-    Key("center", "vec", None, "m", "rotation: required, the point the axis passes through; other types: the "
-                                    "torque reference and (table) the point the angles turn about; default origin.",
-        required_by=("rotation",)),
+    Key("type", "choice", unit="-", doc="`translation`, `rotation`, `oscillation` (sinusoidal translation), "
+                                        "`table` (piecewise linear poses from a file) or `free` (a rigid body).",
+        choices=MOTION_TYPES),
+    Key("velocity", "vec", None, "m/s", "translation: constant velocity (required); free: initial velocity of the "
+                                        "centre of mass (default 0).", types=("translation", "free"),
+        required_by=("translation",)),
+    Key("center", "vec", None, "m", "rotation: required, the point the axis passes through; other prescribed types: "
+                                    "the torque reference and (table) the point the angles turn about; default "
+                                    "origin.", types=PRESCRIBED, required_by=("rotation",)),
     Key("axis", "vec3", None, "-", "rotation: axis direction, right-handed (3D; in 2D [0, 0, 1], the default).",
         types=("rotation",)),
-    Key("angular_velocity", "float", unit="rad/s", doc="rotation: angular velocity about `axis` (2D: "
-                                                       "counter-clockwise positive).", types=("rotation",)),
+    Key("angular_velocity", "float", None, "rad/s",
+        "rotation: angular velocity about `axis` (2D: counter-clockwise positive), required; free: initial "
+        "angular velocity, 2D a number (counter-clockwise), 3D a list of 3 (world axes) (default 0).",
+        types=("rotation", "free"), required_by=("rotation",)),
     Key("amplitude", "pos_float", unit="m", doc="oscillation: displacement amplitude A.", types=("oscillation",)),
     Key("frequency", "pos_float", unit="Hz", doc="oscillation: frequency f; x(t) = A sin(2 pi f t + phase) direction.",
         types=("oscillation",)),
@@ -251,7 +260,42 @@ MOTION = Section("walls.motion", "Prescribed rigid motion of a wall (optional). 
                                       "(displacement, and rotation about `center`, 3D as intrinsic x-y-z Euler "
                                       "angles); linear between rows, held before the first and after the last.",
         types=("table",)),
-    Key("start_time", "nonneg_float", 0.0, "s", "The wall rests in its initial pose until this time."),
+    Key("density", "pos_float", None, "kg/m3", "free: the body's density rho_b; its mass is rho_b times the "
+                                                "volume (2D: area, per m depth) of the closed wall. Give "
+                                                "`density` or `mass`.", types=("free",)),
+    Key("mass", "pos_float", None, "kg", "free: the body's mass (2D: kg per m depth), instead of `density`; the "
+                                         "inertia from the geometry is scaled to it.", types=("free",)),
+    Key("center_of_mass", "vec", None, "m", "free: centre of mass in the geometry as written; default the "
+                                            "centroid. The geometric inertia is moved to it (parallel axes).",
+        types=("free",)),
+    Key("inertia", "inertia", None, "kg m2", "free: inertia about the centre of mass, 2D a number [kg m2 per m], "
+                                              "3D three principal moments along the world axes at t = 0 or a "
+                                              "3x3 matrix; default from the geometry and the mass.",
+        types=("free",)),
+    Key("locked", "names", None, "-", "free: degrees of freedom held at zero velocity, any of `x`, `y`, `z` "
+                                      "(translation) and `rx`, `ry`, `rz` (rotation about the world axes); 2D: "
+                                      "`x`, `y`, `rz`. The constraint's reaction is in `walls.csv`.",
+        types=("free",)),
+    Key("hinge", "motion", None, "-", "free: a table `{point = [...], axis = [...]}`: the body turns about the "
+                                      "axis through `point` [m] only (3D `axis` required, any length > 0; 2D the "
+                                      "z axis, no `axis`). Not with `locked`.", types=("free",)),
+    Key("spring", "motion", None, "-", "free: a table `{anchor = [...], stiffness = K, damping = C, "
+                                       "rest_length = L, attachment = [...]}`: a linear spring-dashpot from the "
+                                       "world point `anchor` [m] to the body point `attachment` (geometry as "
+                                       "written; default the centre of mass), K [N/m; 2D N/m per m], C [N s/m] "
+                                       "(default 0), L [m] (default: the initial length); it only pulls when "
+                                       "longer than L (a mooring line) unless `compression = true`.",
+        types=("free",)),
+    Key("contact_stiffness_factor", "pos_float", 1.0, "-",
+        "free: the body's contact with the other walls: springs at surface points s0/2 apart, each with "
+        "f_c times the stiffness (2-50) of a fluid element scaled to its share of the surface.", types=("free",)),
+    Key("contact_damping_factor", "nonneg_float", 0.5, "-",
+        "free: damping of the body's contact as a fraction of critical (all its touching points together).",
+        types=("free",)),
+    Key("friction", "nonneg_float", 0.3, "-", "free: Coulomb friction coefficient mu_c of its contact with the other "
+                                              "walls.", types=("free",)),
+    Key("start_time", "nonneg_float", 0.0, "s", "The wall rests in its initial pose until this time (a free body is "
+                                                "held, then released)."),
 ), required=False)
 
 
@@ -284,6 +328,8 @@ KIND_TEXT = {
     "path": "string (file path)",
     "vec3": "list of 3 numbers",
     "motion": "table",
+    "inertia": "number (2D) or list of 3 / 3x3 numbers (3D)",
+    "names": "list of strings",
 }
 
 

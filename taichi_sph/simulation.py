@@ -181,9 +181,23 @@ class Simulation:
         self.stepper.max_speed_seen[None] = 0.0
         self.time = 0.0  # simulated time [s]
         self.steps = 0
+        if self.bodies:
+            self.bodies.reset()
         self.walls.apply_poses(0.0, force=True)
-        self._static_limit = self.stepper.static_limit(self.config.method.time_step_factor, self.config.walls)
+        self._static_limit = self._static_limits()
         self.evaluate()
+
+    @property
+    def bodies(self):
+        """The free bodies (:class:`taichi_sph.walls.bodies.BodySet`), or None."""
+        return self.walls.bodies
+
+    def _static_limits(self) -> float:
+        m = self.config.method
+        limit = self.stepper.static_limit(m.time_step_factor, self.config.walls)
+        if self.bodies:
+            limit = min(limit, self.bodies.static_limit(self.config.fluid.sound_speed))
+        return limit
 
     def evaluate(self) -> float:
         """Rates, pressures and wall loads at the current state (the step's kernel with
@@ -191,7 +205,10 @@ class Simulation:
         step starts from these rates, e.g. after the velocities were set by hand); return the
         next step [s]."""
         self._check_alive()
-        self._dt = self._accept_dt(self._kernel_step(0.0))
+        dt = self._kernel_step(0.0)
+        if self.bodies:
+            self.bodies.update_loads(self.time)
+        self._dt = self._accept_dt(dt)
         return self._dt
 
     def _kernel_step(self, dt: float) -> float:
@@ -207,7 +224,9 @@ class Simulation:
             raise SimulationError(f"non-finite velocity, acceleration or density in {n_bad} element(s) "
                                   f"at t = {self.time:.6g} s (step {self.steps})")
         m = self.config.method
-        return m.fixed_time_step if m.fixed_time_step is not None else dt
+        if m.fixed_time_step is not None:
+            return m.fixed_time_step
+        return min(dt, self.bodies.step_limit) if self.bodies else dt
 
     @property
     def time_step(self) -> float:
@@ -218,10 +237,14 @@ class Simulation:
         """Advance one step (see :mod:`taichi_sph.integrator`); return the step taken [s]."""
         self._check_alive()
         dt = self._dt if max_dt is None else min(self._dt, max_dt)
+        if self.bodies:
+            self.bodies.predict(self.time, dt)  # half kick and drift: the pose this step sees
         self.walls.apply_poses(self.time + dt)  # the forces of this step act at its end
         next_dt = self._kernel_step(dt)
         self.time += dt
         self.steps += 1
+        if self.bodies:
+            self.bodies.correct(self.time, dt)
         self._dt = self._accept_dt(next_dt)
         return dt
 
@@ -267,7 +290,7 @@ class Simulation:
     def _refresh_time_step(self) -> None:
         """The static limits and the next step [s] from the current parameters and state."""
         m = self.config.method
-        self._static_limit = self.stepper.static_limit(m.time_step_factor, self.config.walls)
+        self._static_limit = self._static_limits()
         self._dt = self._accept_dt(self.stepper.next_time_step(m.time_step_factor,
                                                                min(self._static_limit, NO_STATIC_LIMIT)))
 

@@ -690,7 +690,8 @@ def run_viewer(sim, field: str = "speed", steps_per_frame: int | None = None, ma
                     try:
                         taken = _advance(sim, n, end)
                     except SimulationError as exc:
-                        stopped = "all_particles_lost" if sim.n_particles == 0 else "nan"
+                        stopped = getattr(exc, "stopped", None) or ("all_particles_lost" if sim.n_particles == 0
+                                                                    else "nan")
                         message = str(exc)
                         taken = 0
                     elapsed = _time.perf_counter() - t0

@@ -94,7 +94,12 @@ class Wall:
 
         A tank split into faces is measured as the whole box (a point beyond one face
         but inside the others is outside the tank)."""
-        pts = self.to_wall_frame(pts)
+        return self.own_frame_distance(self.to_wall_frame(pts))
+
+    def own_frame_distance(self, pts) -> np.ndarray:
+        """Fluid-side distance [m] of points given in the wall's own frame (the geometry as
+        written) to the nearest of its surfaces, as :meth:`fluid_distance`."""
+        pts = np.asarray(pts, float)
         if self.config.shape == "box" and self.side == "inside":
             return -geo.Box(self.config.min, self.config.max).closest(pts)[1]
         return np.min([s.fluid_distance(pts) for s in self.surfaces], axis=0)
@@ -166,6 +171,10 @@ def prepare_walls(cfg, reach: float, warnings: list) -> list[Wall]:
             side = w.fluid_side
             pairs = geo.contact_surfaces(w)
             mesh, chains = None, []
+        if getattr(w.motion, "type", None) == "free" and (w.shape in ("plane", "polyline") or side != "outside"):
+            raise WallInputError(f"{_at(cfg, k, 'motion.type')}: expected a closed wall with the fluid outside it "
+                                 f"for a free body (a box, sphere, cylinder, polygon or watertight mesh with "
+                                 f"fluid_side = \"outside\"), got shape '{w.shape}' with fluid_side '{side}'")
         wall = Wall(name=w.name, config=w, side=side, mesh=mesh, chains=chains)
         for shape, s_side in pairs:
             lo, hi = grid_extent(shape, cfg.domain.min, cfg.domain.max, margin, clip=not wall.moving)

@@ -31,11 +31,13 @@ class WallHost:
         self.motions = [w.motion for w in cfg.walls]
         self._outlines = {}  # wall index -> (points, cells), built on first use
         self._last_poses = None
+        self.bodies = None  # the free bodies (.bodies.BodySet), set by the builder when there are any
 
     # --- poses ---------------------------------------------------------------------
     def poses(self, t: float):
         """Per wall at time t [s]: (rot (W,D,D), trans (W,D), lin (W,D), spin (W,D,D), ref (W,D)),
-        x_world = rot x_0 + trans, velocity lin + spin x, torque reference point ref."""
+        x_world = rot x_0 + trans, velocity lin + spin x, torque reference point ref.  A free
+        body's entry is its current state (t is not read for it)."""
         dim, nw = self.dim, max(1, len(self.motions))
         rot = np.tile(np.eye(dim), (nw, 1, 1))
         trans = np.zeros((nw, dim))
@@ -43,7 +45,9 @@ class WallHost:
         spin = np.zeros((nw, dim, dim))
         ref = np.zeros((nw, dim))
         for k, m in enumerate(self.motions):
-            if m is not None:
+            if self.bodies and k in self.bodies.by_index:  # a free body: its state, whatever t
+                rot[k], trans[k], lin[k], spin[k], ref[k] = self.bodies.by_index[k].pose()
+            elif m is not None:
                 sliding = self.geometry[k].sliding  # a sliding plane stays where it is
                 if not sliding:
                     rot[k], trans[k] = m.pose(t)
@@ -64,6 +68,10 @@ class WallHost:
         if self.interaction is not None:
             self.interaction.ref.from_numpy(ref.astype(numpy_real()))
         self._last_poses = poses
+
+    def current_poses(self):
+        """The poses last sent to the device (those the last kernel step saw)."""
+        return self._last_poses
 
     POSE_KEYS = ("rot", "trans", "lin", "spin", "ref")
 
@@ -103,19 +111,28 @@ class WallHost:
         return getattr(self.interaction.loads, member).to_numpy()
 
     def forces(self) -> dict:
-        """{wall name: force on the wall [N] (2D: N per m depth)}."""
+        """{wall name: force on the wall [N] (2D: N per m depth)}: from the fluid, and from the
+        free bodies that touch it (a free body's own: the other walls' contact on it)."""
         f = self._loads("force")
-        return {name: (f[k].astype(float) if f is not None else np.zeros(self.dim)) for k, name in enumerate(self.names)}
+        extra = self.bodies.wall_force if self.bodies else None
+        return {name: ((f[k].astype(float) if f is not None else np.zeros(self.dim))
+                       + (extra[k] if extra is not None else 0.0)) for k, name in enumerate(self.names)}
 
     def torques(self) -> dict:
-        """{wall name: torque [N m] (2D: N m per m, about z) about the wall's reference point}."""
+        """{wall name: torque [N m] (2D: N m per m, about z) about the wall's reference point},
+        with the free bodies' contacts as in :meth:`forces`."""
         t = self._loads("torque")
-        return {name: (t[k].astype(float) if t is not None else np.zeros(3)) for k, name in enumerate(self.names)}
+        extra = self.bodies.wall_torque if self.bodies else None
+        return {name: ((t[k].astype(float) if t is not None else np.zeros(3))
+                       + (extra[k] if extra is not None else 0.0)) for k, name in enumerate(self.names)}
 
     def contacts(self) -> dict:
-        """{wall name: elements within the normal spring's reach h_n}."""
+        """{wall name: elements within the normal spring's reach h_n, plus the surface points of
+        free bodies touching it}."""
         c = self._loads("contacts")
-        return {name: (int(c[k]) if c is not None else 0) for k, name in enumerate(self.names)}
+        extra = self.bodies.contacts if self.bodies else None
+        return {name: (int(c[k]) if c is not None else 0) + (int(extra[k]) if extra is not None else 0)
+                for k, name in enumerate(self.names)}
 
     def heat(self, thermal: bool) -> dict:
         """{wall name: heat rate into the fluid [W] (2D: W per m depth)}; 0 without the thermal model."""

@@ -49,7 +49,11 @@ lists them per type. What they do:
   3D: the shortest rotation, w = log(R1 R0^T) / (t1 - t0)); the velocity is the slope of the
   current row interval [t_k, t_k+1). Before the first time the first pose is held, from the
   last time on the last pose, both with zero velocity.
-- ``start_time`` (every type): the clock above.
+- ``free``: a rigid body moved by the fluid (:mod:`.bodies`, docs/bodies.md). Its motion
+  object here only holds the validated keys (:class:`FreeBody`); the pose and velocity come
+  from the body's state, which the run integrates. At t = 0 its pose is the geometry as
+  written.
+- ``start_time`` (every type): the clock above (a free body is held until then).
 
 Unknown keys and missing required keys raise :class:`taichi_sph.errors.CaseError` with a
 one-line message naming the file, the wall, the key and what is expected.
@@ -220,6 +224,8 @@ class Motion:
                 w.refuse(key, f"missing: required for type '{kind}' (required keys: {', '.join(required)})")
 
         start = w.number(cfg, "start_time", "s", nonneg=True, default=0.0)
+        if kind == "free":
+            return FreeBody.from_config(cfg, dim, start, w)
         center = w.vector(cfg, "center", dim, "m") if "center" in cfg else None
         if kind == "translation":
             return _Translation(dim, start, center, w.vector(cfg, "velocity", dim, "m/s"))
@@ -505,3 +511,138 @@ class _Table(Motion):
                 for x in corners:
                     best = max(best, float(np.linalg.norm(v0 + W @ (x - c - d))))
         return best
+
+
+# --------------------------------------------------------------------------- free bodies
+
+DOF_NAMES = {2: ("x", "y", "rz"), 3: ("x", "y", "z", "rx", "ry", "rz")}
+_HINGE_KEYS = {2: ("point",), 3: ("point", "axis")}
+_SPRING_KEYS = ("anchor", "stiffness", "damping", "rest_length", "attachment", "compression")
+
+
+class FreeBody(Motion):
+    """The keys of a ``free`` motion, validated (units SI; 2D masses and inertias per m depth).
+
+    Attributes: ``density`` [kg/m3] or ``mass`` [kg] (one of them, the other None),
+    ``center_of_mass`` ((D,) [m] or None), ``inertia`` (2D float, 3D (3, 3) [kg m2], or None),
+    ``velocity`` ((D,) [m/s]), ``angular_velocity`` (2D float, 3D (3,) [rad/s]), ``locked``
+    (tuple of names from :data:`DOF_NAMES`), ``hinge`` (None or {"point": (D,), "axis": (3,)
+    unit}), ``spring`` (None or {"anchor", "stiffness", "damping", "rest_length" (None: the
+    initial length), "attachment" (None: the centre of mass), "compression"}),
+    ``contact_stiffness_factor``, ``contact_damping_factor``, ``friction``.
+
+    As a :class:`Motion` it is the pose at t = 0 (the geometry as written, at rest); the
+    run's :class:`.bodies.BodySet` gives the pose and velocity of each step.
+    """
+
+    type = "free"
+
+    @classmethod
+    def from_config(cls, cfg, dim, start, w: _MotionCheck) -> "FreeBody":
+        b = cls(dim, start)
+        if ("density" in cfg) == ("mass" in cfg):
+            w.refuse("density", "expected exactly one of 'density' [kg/m3] and 'mass' [kg"
+                     + (" per m depth" if dim == 2 else "") + "] for type 'free'"
+                     + (", got both" if "density" in cfg else ", got neither"))
+        b.density = w.number(cfg, "density", "kg/m3", positive=True) if "density" in cfg else None
+        b.mass = w.number(cfg, "mass", "kg", positive=True) if "mass" in cfg else None
+        b.center_of_mass = w.vector(cfg, "center_of_mass", dim, "m") if "center_of_mass" in cfg else None
+        b.inertia = cls._inertia(cfg, dim, w) if "inertia" in cfg else None
+        b.velocity = w.vector(cfg, "velocity", dim, "m/s") if "velocity" in cfg else np.zeros(dim)
+        if dim == 2:
+            b.angular_velocity = w.number(cfg, "angular_velocity", "rad/s", default=0.0)
+        else:
+            b.angular_velocity = (w.vector(cfg, "angular_velocity", 3, "rad/s") if "angular_velocity" in cfg
+                                  else np.zeros(3))
+        names = DOF_NAMES[dim]
+        locked = cfg.get("locked", [])
+        if not isinstance(locked, (list, tuple)) or not all(isinstance(n, str) for n in locked):
+            w.expected("locked", "a list of degree-of-freedom names (" + ", ".join(names) + ")", locked)
+        for n in locked:
+            if n not in names:
+                w.refuse("locked", f"expected names from {', '.join(names)} ({dim}D), got {n!r}{did_you_mean(n, names)}")
+        if len(set(locked)) != len(locked):
+            w.refuse("locked", f"expected each name once, got {list(locked)}")
+        b.locked = tuple(locked)
+        b.hinge = cls._hinge(cfg, dim, w) if "hinge" in cfg else None
+        if b.hinge is not None and b.locked:
+            w.refuse("hinge", "expected either 'hinge' or 'locked', not both (a hinge locks every other degree "
+                              "of freedom)")
+        b.spring = cls._spring(cfg, dim, w) if "spring" in cfg else None
+        b.contact_stiffness_factor = w.number(cfg, "contact_stiffness_factor", "-", positive=True, default=1.0)
+        b.contact_damping_factor = w.number(cfg, "contact_damping_factor", "-", nonneg=True, default=0.5)
+        b.friction = w.number(cfg, "friction", "-", nonneg=True, default=0.3)
+        return b
+
+    @staticmethod
+    def _inertia(cfg, dim, w):
+        v = cfg["inertia"]
+        if dim == 2:
+            return w.number(cfg, "inertia", "kg m2 per m", positive=True)
+        what = "three principal moments [kg m2] or a symmetric positive definite 3x3 matrix"
+        if isinstance(v, (list, tuple)) and len(v) == 3 and all(w.is_number(c) for c in v):
+            m = np.diag([float(c) for c in v])
+        elif (isinstance(v, (list, tuple)) and len(v) == 3
+              and all(isinstance(r, (list, tuple)) and len(r) == 3 and all(w.is_number(c) for c in r) for r in v)):
+            m = np.array(v, dtype=float)
+        else:
+            w.expected("inertia", what, v)
+        if not np.allclose(m, m.T, rtol=1e-9, atol=1e-12 * max(1.0, float(np.abs(m).max()))) or \
+                not np.all(np.linalg.eigvalsh(0.5 * (m + m.T)) > 0):
+            w.expected("inertia", what, v)
+        return 0.5 * (m + m.T)
+
+    @staticmethod
+    def _table(cfg, key, known, w):
+        t = cfg[key]
+        if not isinstance(t, Mapping):
+            w.expected(key, "a table {" + ", ".join(known) + "}", t)
+        for k in t:
+            if k not in known:
+                w.refuse(f"{key}.{k}", f"unknown key{did_you_mean(k, known)} (known keys: {', '.join(known)})")
+        return dict(t)
+
+    @classmethod
+    def _hinge(cls, cfg, dim, w):
+        t = cls._table(cfg, "hinge", _HINGE_KEYS[dim], w)
+        sub = _SubCheck(w, "hinge")
+        if "point" not in t:
+            w.refuse("hinge.point", "missing: the point the hinge axis passes through [m]")
+        point = sub.vector(t, "point", dim, "m")
+        if dim == 2:
+            return {"point": point, "axis": np.array([0.0, 0.0, 1.0])}
+        if "axis" not in t:
+            w.refuse("hinge.axis", "missing: the hinge's axis direction (3D)")
+        axis = sub.vector(t, "axis", 3, "-", nonzero=True)
+        return {"point": point, "axis": axis / np.linalg.norm(axis)}
+
+    @classmethod
+    def _spring(cls, cfg, dim, w):
+        t = cls._table(cfg, "spring", _SPRING_KEYS, w)
+        sub = _SubCheck(w, "spring")
+        for k in ("anchor", "stiffness"):
+            if k not in t:
+                w.refuse(f"spring.{k}", "missing: required in a spring (anchor [m], stiffness [N/m])")
+        out = {"anchor": sub.vector(t, "anchor", dim, "m"),
+               "stiffness": sub.number(t, "stiffness", "N/m", positive=True),
+               "damping": sub.number(t, "damping", "N s/m", nonneg=True, default=0.0),
+               "rest_length": sub.number(t, "rest_length", "m", nonneg=True) if "rest_length" in t else None,
+               "attachment": sub.vector(t, "attachment", dim, "m") if "attachment" in t else None,
+               "compression": t.get("compression", False)}
+        if not isinstance(out["compression"], bool):
+            w.expected("spring.compression", "true or false", out["compression"])
+        return out
+
+    def _max_speed(self, corners) -> float:
+        return 0.0  # not known before the run: no fast-wall warning
+
+
+class _SubCheck(_MotionCheck):
+    """The checks of a sub-table of a motion (motion.hinge.point, ...)."""
+
+    def __init__(self, parent: _MotionCheck, table: str):
+        super().__init__(parent.source, parent.wall_name, parent.index)
+        self.table = table
+
+    def at(self, key: str | None = None) -> str:
+        return super().at(f"{self.table}.{key}" if key else self.table)

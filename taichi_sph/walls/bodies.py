@@ -1,0 +1,531 @@
+"""Free rigid bodies: walls with ``[walls.motion] type = "free"`` (host side, float64).
+
+docs/bodies.md has the equations.  World frame, SI, 2D per m depth (rotation about z):
+
+    m dV/dt = F_fluid + m g + F_contact + F_spring (+ the constraints' reaction)
+    dL/dt   = T_fluid + T_contact + T_spring,   L = I(t) Omega,   I(t) = R I_0 R^T
+    dc/dt = V,   dR/dt = [Omega]x R
+
+with the torques about the centre of mass c.  The integration follows the fluid's
+kick-drift-kick (:mod:`taichi_sph.integrator`): ``predict`` kicks V and L by half a step
+with the loads of the last evaluation and drifts c and R (a unit quaternion turned by
+exp(Omega dt / 2)); the fluid step then sees the new pose and the wall velocity
+V + Omega x (x - c); ``correct`` reads the new loads and kicks the second half.  Integrating
+the angular momentum L (not Omega) keeps it exactly when no torque acts.
+
+Constraints: locked degrees of freedom (world axes) have their velocity components set to
+zero after each kick (locked rotations: Omega solved in the free axes); a hinge keeps only
+the rotation about its axis through its point (Omega = w n, V = Omega x (c - p), w kicked by
+the torque about the pivot over the inertia about the axis).  Their reaction is what the
+kick removed: ``reaction_force`` = m (V - V_unconstrained) / h, ``reaction_torque`` the same
+for L.
+
+Contact with the other walls: spring-dashpots at surface points s0/2 apart (in the body's
+frame), against the other walls' distance fields as the fluid elements see them, with
+Coulomb friction; the reactions go to those walls (:attr:`BodySet.wall_force`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import SimulationError
+from .contact import stiffness
+from .mass_properties import wall_properties
+
+MAX_ROTATION_PER_STEP = 0.01  # [rad] a body turns at most this much in one step
+CONTACT_STEP_FACTOR = 0.5  # dt <= 0.5 / (omega (1 + f_d)), omega of all the body's contact springs
+POINT_SPACING_FACTOR = 0.5  # contact points s0/2 apart on the body's surface
+FRICTION_SPEED = 1e-4  # [m/s] below this slip speed the friction force grows linearly (regularised Coulomb)
+NORMAL_STEP_FACTOR = 0.25  # central differences of the distance over 0.25 voxel for the contact normal
+# below this density ratio rho_b / rho_f the explicit coupling went unstable in the falling-box
+# measurement (docs/bodies.md, "Light bodies"): such a case is warned about
+LIGHT_BODY_RATIO = 0.1
+
+
+class BodyLeftDomain(SimulationError):
+    """A free body's centre of mass left the domain box."""
+    stopped = "body_left_domain"
+
+
+def _skew(w):
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def _quat_mul(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def _quat_of_rotvec(v):
+    theta = float(np.linalg.norm(v))
+    if theta == 0.0:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    return np.concatenate([[math.cos(0.5 * theta)], math.sin(0.5 * theta) * np.asarray(v) / theta])
+
+
+def _quat_matrix(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _cross2(r, f):
+    """z of r x f for 2D vectors."""
+    return r[0] * f[1] - r[1] * f[0]
+
+
+def surface_points(points, cells, spacing: float):
+    """Points on a wall's outline at most `spacing` apart and the surface each stands for:
+    2D segments (points (P, 2), cells (S, 2)) cut into equal pieces, their midpoints and
+    lengths [m]; 3D triangles cut into n^2 equal ones, their centroids and areas [m2]."""
+    points, cells = np.asarray(points, float), np.asarray(cells, np.int64)
+    out, share = [], []
+    if cells.shape[1] == 2:
+        for a, b in points[cells]:
+            n = max(1, math.ceil(np.linalg.norm(b - a) / spacing))
+            s = (np.arange(n) + 0.5) / n
+            out.append(a + s[:, None] * (b - a))
+            share.append(np.full(n, np.linalg.norm(b - a) / n))
+    else:
+        for a, b, c in points[cells]:
+            n = max(1, math.ceil(max(np.linalg.norm(b - a), np.linalg.norm(c - b), np.linalg.norm(a - c)) / spacing))
+            area = 0.5 * np.linalg.norm(np.cross(b - a, c - a)) / (n * n)
+            pts = []
+            for i in range(n):  # sub-triangles of the barycentric grid: n^2 of them, all congruent
+                for j in range(n - i):
+                    pts.append((i + 1 / 3, j + 1 / 3))
+                    if j < n - i - 1:
+                        pts.append((i + 2 / 3, j + 2 / 3))
+            ij = np.array(pts) / n
+            out.append(a + ij[:, :1] * (b - a) + ij[:, 1:] * (c - a))
+            share.append(np.full(len(ij), area))
+    return np.concatenate(out), np.concatenate(share)
+
+
+class RigidBody:
+    """One free body: its mass properties (from its wall and its motion keys), its state,
+    and the loads of the last evaluation.  ``index`` is its place in [[walls]]."""
+
+    def __init__(self, index: int, wall, spec, dim: int, element_size: float, outline):
+        self.index, self.name, self.spec, self.dim = index, wall.name, spec, dim
+        volume, centroid, unit_inertia = wall_properties(wall, dim)
+        self.volume = volume  # [m3] (2D: m2)
+        self.mass = spec.mass if spec.mass is not None else spec.density * volume
+        self.density = self.mass / volume
+        inertia = unit_inertia * self.density
+        self.c0 = centroid.copy() if spec.center_of_mass is None else np.asarray(spec.center_of_mass, float)
+        shift = self.c0 - centroid  # the centroid's inertia carried to the centre of mass (parallel axes)
+        if dim == 2:
+            inertia = inertia + self.mass * float(shift @ shift)
+        else:
+            inertia = inertia + self.mass * (float(shift @ shift) * np.eye(3) - np.outer(shift, shift))
+        self.inertia0 = spec.inertia if spec.inertia is not None else inertia  # about c0, axes at t = 0
+        names = ("x", "y", "z")[:dim]
+        self.lock_lin = np.array([n in spec.locked for n in names])
+        self.lock_rot = np.array([n in spec.locked for n in ("rx", "ry", "rz")]) if dim == 3 else \
+            np.array(["rz" in spec.locked])
+        self.hinge = spec.hinge
+        self.constrained = bool(self.hinge is not None or self.lock_lin.any() or self.lock_rot.any())
+        self.points0, self.point_area = surface_points(*outline, POINT_SPACING_FACTOR * element_size)
+        self.reset()
+
+    # --- state ----------------------------------------------------------------------
+    STATE = ("c", "v", "q", "angle", "omega", "L", "force", "torque", "fluid_force", "fluid_torque",
+             "contact_force", "contact_torque", "reaction_force", "reaction_torque", "released")
+
+    def reset(self) -> None:
+        s, d = self.spec, self.dim
+        self.c = self.c0.copy()                       # centre of mass [m]
+        self.v = np.asarray(s.velocity, float).copy()  # its velocity [m/s]
+        self.q = np.array([1.0, 0.0, 0.0, 0.0])       # rotation since t = 0 (3D)
+        self.angle = 0.0                              # rotation since t = 0 [rad] (2D, counter-clockwise)
+        self.released = 0.0  # 1 once the start time has come (a float for the checkpoint)
+        self.v = np.zeros(d)          # velocity of the centre of mass [m/s]
+        self.omega = np.zeros(3)      # angular velocity [rad/s], world (2D: z only)
+        self.L = np.zeros(3)          # angular momentum about c [kg m2/s] (2D: z only)
+        if s.start_time <= 0.0:
+            self.release()
+        for k in ("force", "fluid_force", "contact_force", "reaction_force"):
+            setattr(self, k, np.zeros(d))
+        for k in ("torque", "fluid_torque", "contact_torque", "reaction_torque"):
+            setattr(self, k, np.zeros(3))
+
+    def release(self) -> None:
+        """From rest to the initial velocities of the motion keys (at the start time)."""
+        s = self.spec
+        self.released = 1.0
+        self.v = np.asarray(s.velocity, float).copy()
+        self.omega = (np.array([0.0, 0.0, float(s.angular_velocity)]) if self.dim == 2
+                      else np.asarray(s.angular_velocity, float).copy())
+        if self.hinge is not None:  # only the rotation about the axis, and the lever's velocity
+            n, r, _ = self._hinge_terms()
+            self.omega = float(self.omega @ n) * n
+            self.v = np.cross(self.omega, r)[: self.dim]
+        else:
+            self.v[self.lock_lin] = 0.0
+            if self.dim == 2:
+                self.omega[2] *= 0.0 if self.lock_rot[0] else 1.0
+            else:
+                self.omega[self.lock_rot] = 0.0
+        self.L = self._inertia_world() @ self.omega
+
+    def save(self) -> dict:
+        return {f"{self.name}.{k}": np.asarray(getattr(self, k), np.float64) for k in self.STATE}
+
+    def restore(self, arrays: dict) -> None:
+        from ..errors import CheckpointError
+
+        for k in self.STATE:
+            key = f"{self.name}.{k}"
+            ref = np.asarray(getattr(self, k), np.float64)
+            if key not in arrays or np.shape(arrays[key]) != ref.shape:
+                raise CheckpointError(f"'{key}': expected an array of shape {ref.shape}, got "
+                                      f"{np.shape(arrays[key]) if key in arrays else 'none'}")
+            value = np.array(arrays[key], np.float64)
+            setattr(self, k, float(value) if k in ("angle", "released") else value)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """R (D, D): x_world = R (x_0 - c0) + c."""
+        if self.dim == 2:
+            ca, sa = math.cos(self.angle), math.sin(self.angle)
+            return np.array([[ca, -sa], [sa, ca]])
+        return _quat_matrix(self.q)
+
+    def _inertia_world(self) -> np.ndarray:
+        if self.dim == 2:
+            return np.diag([1.0, 1.0, float(self.inertia0)])  # only the z entry is used
+        r = self.rotation
+        return r @ self.inertia0 @ r.T
+
+    def pose(self):
+        """(rot, trans, lin, spin, ref) in the conventions of :mod:`.motion`."""
+        rot = self.rotation
+        trans = self.c - rot @ self.c0
+        if self.dim == 2:
+            spin = self.omega[2] * np.array([[0.0, -1.0], [1.0, 0.0]])
+        else:
+            spin = _skew(self.omega)
+        return rot, trans, self.v - spin @ self.c, spin, self.c.copy()
+
+    def world_points(self):
+        return (self.points0 - self.c0) @ self.rotation.T + self.c
+
+    def point_velocities(self, x):
+        r = x - self.c
+        if self.dim == 2:
+            return self.v + self.omega[2] * np.stack([-r[:, 1], r[:, 0]], axis=1)
+        return self.v + np.cross(self.omega, r)
+
+    def kinetic_energy(self) -> float:
+        rot = 0.5 * self.omega[2] ** 2 * float(self.inertia0) if self.dim == 2 else \
+            0.5 * float(self.omega @ self._inertia_world() @ self.omega)
+        return 0.5 * self.mass * float(self.v @ self.v) + rot
+
+    # --- the step -------------------------------------------------------------------
+    def kick(self, h: float) -> None:
+        """Half a kick of V and L by the loads of the last evaluation, then the constraints."""
+        v_free = self.v + h * self.force / self.mass
+        if self.dim == 2:
+            L_free = self.L.copy()
+            L_free[2] = float(self.inertia0) * self.omega[2] + h * self.torque[2]
+        else:
+            L_free = self.L + h * self.torque
+        self.v = v_free.copy()
+        if self.hinge is not None:
+            self._kick_hinge(h)
+        else:
+            self.L = L_free.copy()
+            self.omega = self._omega_of(self.L)
+            self.v[self.lock_lin] = 0.0
+        if self.constrained:
+            self.L = self._inertia_world() @ self.omega
+            self.reaction_force = self.mass * (self.v - v_free) / h if h > 0 else np.zeros(self.dim)
+            self.reaction_torque = (self.L - L_free) / h if h > 0 else np.zeros(3)
+
+    def _omega_of(self, L):
+        iw = self._inertia_world()
+        if self.dim == 2:
+            return np.array([0.0, 0.0, 0.0 if self.lock_rot[0] else L[2] / iw[2, 2]])
+        free = ~self.lock_rot
+        omega = np.zeros(3)
+        if free.all():
+            omega = np.linalg.solve(iw, L)
+        elif free.any():
+            b = np.eye(3)[:, free]
+            omega = b @ np.linalg.solve(b.T @ iw @ b, b.T @ L)
+        return omega
+
+    def _hinge_terms(self):
+        """(axis n (3,), lever r = c - p (3,), inertia about the axis [kg m2])."""
+        n = self.hinge["axis"]
+        r = np.zeros(3)
+        r[: self.dim] = self.c - self.hinge["point"]
+        i_axis = float(n @ self._inertia_world() @ n) + self.mass * float(np.sum(np.cross(n, r) ** 2))
+        return n, r, i_axis
+
+    def _kick_hinge(self, h):
+        n, r, i_axis = self._hinge_terms()
+        f3 = np.zeros(3)
+        f3[: self.dim] = self.force
+        w = float(self.omega @ n) + h * float(n @ (self.torque + np.cross(r, f3))) / i_axis
+        self.omega = w * n
+        self.v = np.cross(self.omega, r)[: self.dim]
+
+    def drift(self, dt: float) -> None:
+        """c and R over dt with the velocities after the first half kick."""
+        if self.hinge is not None:
+            n, r, _ = self._hinge_terms()
+            turn = _quat_matrix(_quat_of_rotvec(self.omega * dt))
+            self.c = self.hinge["point"] + (turn @ r)[: self.dim]
+        else:
+            self.c = self.c + dt * self.v
+        if self.dim == 2:
+            self.angle += self.omega[2] * dt
+        else:
+            self.q = _quat_mul(_quat_of_rotvec(self.omega * dt), self.q)
+            self.q /= np.linalg.norm(self.q)
+
+    def set_loads(self, fluid_force, fluid_torque, contact_force, contact_torque, gravity) -> None:
+        """The loads of this evaluation (torques about c); the spring's are added here."""
+        self.fluid_force, self.fluid_torque = np.asarray(fluid_force, float), np.asarray(fluid_torque, float)
+        self.contact_force, self.contact_torque = contact_force, contact_torque
+        spring_f, spring_t = self._spring()
+        self.force = self.fluid_force + self.contact_force + spring_f + self.mass * np.asarray(gravity, float)
+        self.torque = self.fluid_torque + self.contact_torque + spring_t
+
+    def _spring(self):
+        sp = self.spec.spring
+        if sp is None:
+            return np.zeros(self.dim), np.zeros(3)
+        a0 = self.c0 if sp["attachment"] is None else sp["attachment"]
+        a = self.rotation @ (a0 - self.c0) + self.c
+        d = a - sp["anchor"]
+        length = float(np.linalg.norm(d))
+        rest = self.rest_length
+        if length == 0.0 or (length <= rest and not sp["compression"]):
+            return np.zeros(self.dim), np.zeros(3)
+        e = d / length
+        va = self.point_velocities(a[None])[0]
+        f = -(sp["stiffness"] * (length - rest) + sp["damping"] * float(va @ e)) * e
+        r = a - self.c
+        t = np.array([0.0, 0.0, _cross2(r, f)]) if self.dim == 2 else np.cross(r, f)
+        return f, t
+
+    @property
+    def rest_length(self) -> float:
+        sp = self.spec.spring
+        if sp["rest_length"] is not None:
+            return sp["rest_length"]
+        a0 = self.c0 if sp["attachment"] is None else sp["attachment"]
+        return float(np.linalg.norm(a0 - sp["anchor"]))  # at t = 0 the body is where the file puts it
+
+
+class BodySet:
+    """The free bodies of a run and their contacts with the other walls.
+
+    walls: the run's :class:`.host.WallHost` (its config gives gravity and sound speed,
+    which ``Simulation.set`` may change); consts: the build's constants."""
+
+    def __init__(self, walls, consts):
+        self.host = walls
+        self.consts = consts
+        self.dim = consts.dim
+        outlines = walls.outlines()
+        self.bodies = [RigidBody(k, wg, wg.config.motion, self.dim, consts.element_size, outlines[wg.name])
+                       for k, wg in enumerate(walls.geometry) if getattr(wg.config.motion, "type", None) == "free"]
+        self.by_index = {b.index: b for b in self.bodies}
+        n = len(walls.geometry)
+        self.wall_force = np.zeros((n, self.dim))  # contact loads of free bodies on each wall [N] (2D: N/m)
+        self.wall_torque = np.zeros((n, 3))       # ... about each wall's reference point [N m]
+        self.contacts = np.zeros(n, np.int64)      # body surface points touching each wall
+        self._limit = math.inf
+
+    def __bool__(self) -> bool:
+        return bool(self.bodies)
+
+    def reset(self) -> None:
+        for b in self.bodies:
+            b.reset()
+        self.wall_force[:] = 0.0
+        self.wall_torque[:] = 0.0
+        self.contacts[:] = 0
+
+    # --- the step, around the fluid's kernel ------------------------------------------
+    def predict(self, t: float, dt: float) -> None:
+        """First half kick and drift of every released body over [t, t + dt]."""
+        for b in self.bodies:
+            if not b.released and t >= b.spec.start_time:
+                b.release()
+            if b.released:
+                b.kick(0.5 * dt)
+                b.drift(dt)
+
+    def correct(self, t: float, dt: float) -> None:
+        """The loads at the end of the step (time t) and the second half kick."""
+        self.update_loads(t)
+        for b in self.bodies:
+            if b.released:
+                b.kick(0.5 * dt)
+        self._check_domain(t)
+
+    def update_loads(self, t: float) -> None:
+        """Each body's loads at the current poses: fluid (the wall loads of the kernel's last
+        evaluation), contact with the other walls, spring, gravity."""
+        inter = self.host.interaction
+        force = inter.loads.force.to_numpy().astype(float)
+        torque = inter.loads.torque.to_numpy().astype(float)
+        self.wall_force[:] = 0.0
+        self.wall_torque[:] = 0.0
+        self.contacts[:] = 0
+        gravity = self.host.config.fluid.gravity
+        for b in self.bodies:
+            cf, ct = self._contact(b)
+            b.set_loads(force[b.index], torque[b.index], cf, ct, gravity)
+        self._limit = self._step_limit()
+
+    # --- contact with the other walls ------------------------------------------------
+    def _contact(self, body):
+        """Contact force on `body` and its torque about c; adds the reactions to the walls."""
+        dim, cs = self.dim, self.consts
+        rot_all, trans_all, lin_all, spin_all, ref_all = self.host.current_poses()
+        x = body.world_points()
+        force = np.zeros(dim)
+        torque = np.zeros(3)
+        for k, wg in enumerate(self.host.geometry):
+            if k == body.index:
+                continue
+            x0 = (x - trans_all[k]) @ rot_all[k]  # into wall k's frame
+            d = wg.own_frame_distance(x0)
+            reach = wg.config.normal_distance_factor * cs.element_size
+            touch = np.nonzero(d < reach)[0]
+            if touch.size == 0:
+                continue
+            xt, x0t, dt_ = x[touch], x0[touch], d[touch]
+            n = self._normals(wg, x0t) @ rot_all[k].T
+            v_rel = body.point_velocities(xt) - (lin_all[k] + xt @ spin_all[k].T)
+            k_pt = (body.spec.contact_stiffness_factor
+                    * stiffness(wg.config.stiffness_factor, cs.rho0, self.host.config.fluid.sound_speed,
+                                cs.element_size, dim)
+                    * body.point_area[touch] / cs.element_size ** (dim - 1))
+            c_pt = body.spec.contact_damping_factor * 2.0 * np.sqrt(body.mass * k_pt / touch.size)
+            v_n = np.sum(v_rel * n, axis=1)
+            f_n = np.maximum(0.0, k_pt * (reach - dt_) - c_pt * v_n)
+            v_t = v_rel - v_n[:, None] * n
+            slip = np.linalg.norm(v_t, axis=1)
+            f = f_n[:, None] * n - (body.spec.friction * f_n / np.maximum(slip, FRICTION_SPEED))[:, None] * v_t
+            ftot = f.sum(axis=0)
+            force += ftot
+            torque += self._moment(xt - body.c, f)
+            self.wall_force[k] -= ftot
+            self.wall_torque[k] -= self._moment(xt - ref_all[k], f)
+            self.contacts[k] += touch.size
+            self.contacts[body.index] += touch.size
+        self.wall_force[body.index] += force
+        return force, torque
+
+    def _moment(self, r, f):
+        if self.dim == 2:
+            return np.array([0.0, 0.0, float(np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]))])
+        return np.cross(r, f).sum(axis=0)
+
+    @staticmethod
+    def _normals(wg, x0):
+        """Unit gradients of wall wg's fluid-side distance at points of its frame (central
+        differences)."""
+        eps = NORMAL_STEP_FACTOR * wg.config.voxel_size
+        g = np.zeros_like(x0)
+        for a in range(x0.shape[1]):
+            e = np.zeros(x0.shape[1])
+            e[a] = eps
+            g[:, a] = (wg.own_frame_distance(x0 + e) - wg.own_frame_distance(x0 - e)) / (2 * eps)
+        norm = np.linalg.norm(g, axis=1)
+        return g / np.where(norm > 0, norm, 1.0)[:, None]
+
+    # --- step limits, domain ---------------------------------------------------------------
+    def static_limit(self, sound_speed: float) -> float:
+        """[s] the contact springs of every surface point at once (an upper bound on what touches)."""
+        best = math.inf
+        cs = self.consts
+        for b in self.bodies:
+            fk = max((wg.config.stiffness_factor for k, wg in enumerate(self.host.geometry) if k != b.index),
+                     default=0.0)
+            if fk == 0.0:
+                continue
+            k_all = (b.spec.contact_stiffness_factor * stiffness(fk, cs.rho0, sound_speed, cs.element_size, self.dim)
+                     * b.point_area.sum() / cs.element_size ** (self.dim - 1))
+            omega = math.sqrt(k_all / b.mass) * (1.0 + b.spec.contact_damping_factor)
+            best = min(best, CONTACT_STEP_FACTOR / omega)
+        return best
+
+    def _step_limit(self) -> float:
+        best = math.inf
+        for b in self.bodies:
+            w = float(np.linalg.norm(b.omega))
+            if w > 0:
+                best = min(best, MAX_ROTATION_PER_STEP / w)
+        return best
+
+    @property
+    def step_limit(self) -> float:
+        """[s] the rotation limit of the current angular velocities."""
+        return self._limit
+
+    def _check_domain(self, t: float) -> None:
+        dom = self.host.config.domain
+        lo, hi = np.asarray(dom.min, float), np.asarray(dom.max, float)
+        periodic = np.asarray(dom.periodic, bool) if dom.periodic is not None else np.zeros(self.dim, bool)
+        for b in self.bodies:
+            out = ((b.c < lo) | (b.c > hi)) & ~periodic
+            if out.any():
+                raise BodyLeftDomain(f"free body '{b.name}' left the domain at t = {t:.6g} s: centre of mass at "
+                                     f"{np.round(b.c, 6).tolist()} m, domain {lo.tolist()}..{hi.tolist()} m")
+
+    # --- read-out, checkpoints ----------------------------------------------------------
+    def columns(self, name: str) -> list[str]:
+        """The walls.csv columns of a free body (empty for other walls)."""
+        b = next((b for b in self.bodies if b.name == name), None)
+        if b is None:
+            return []
+        ax = "xyz"[: self.dim]
+        cols = [f"c{a}" for a in ax] + [f"v{a}" for a in ax] + ["wx", "wy", "wz"]
+        cols += ["angle"] if self.dim == 2 else ["qw", "qx", "qy", "qz"]
+        if b.constrained:
+            cols += [f"rf{a}" for a in ax] + ([f"rt{a}" for a in "xyz"] if self.dim == 3 else ["rtz"])
+        return cols
+
+    def values(self, name: str) -> list[float]:
+        b = next(b for b in self.bodies if b.name == name)
+        out = list(b.c) + list(b.v) + list(b.omega)
+        out += [math.degrees(b.angle)] if self.dim == 2 else list(b.q)
+        if b.constrained:
+            out += list(b.reaction_force) + (list(b.reaction_torque) if self.dim == 3 else [b.reaction_torque[2]])
+        return [float(v) for v in out]
+
+    def save(self) -> dict:
+        out = {}
+        for b in self.bodies:
+            out.update(b.save())
+        out.update({"wall_force": self.wall_force.copy(), "wall_torque": self.wall_torque.copy(),
+                    "contacts": self.contacts.copy(), "step_limit": np.float64(self._limit)})
+        return out
+
+    def restore(self, arrays: dict) -> None:
+        from ..errors import CheckpointError
+
+        for b in self.bodies:
+            b.restore(arrays)
+        for key in ("wall_force", "wall_torque", "contacts", "step_limit"):
+            if key not in arrays or np.shape(arrays[key]) != np.shape(getattr(self, key if key != "step_limit"
+                                                                                 else "_limit")):
+                raise CheckpointError(f"'{key}': missing or of another shape")
+        self.wall_force = np.array(arrays["wall_force"], float)
+        self.wall_torque = np.array(arrays["wall_torque"], float)
+        self.contacts = np.array(arrays["contacts"], np.int64)
+        self._limit = float(arrays["step_limit"])

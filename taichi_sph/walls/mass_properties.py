@@ -1,0 +1,95 @@
+"""Volume, centroid and inertia of a closed wall (host side, numpy), for free bodies.
+
+Per unit density, in the wall's own frame (the geometry as written): 3D volume [m3] and
+inertia tensor about the centroid [m5] (times a density [kg/m3]: kg m2); 2D the section's
+area [m2] and polar second moment about the centroid [m4] (per m depth, about z).
+
+Primitives are exact (a 2D box or polygon by the shoelace sums, a circle, a 3D box, sphere
+or cylinder in closed form); a 3D mesh through trimesh's mass properties (it must be
+watertight), a 2D mesh section through the shoelace sums of its loops.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def polygon_properties(loops) -> tuple[float, np.ndarray, float]:
+    """(area [m2], centroid (2,) [m], polar second moment about the centroid [m4]) of the
+    region bounded by closed loops (each (K, 2), either orientation; inner loops of the
+    opposite orientation are holes)."""
+    area = 0.0
+    first = np.zeros(2)
+    polar = 0.0
+    for pts in loops:
+        p = np.asarray(pts, float)
+        q = np.roll(p, -1, axis=0)
+        cross = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
+        area += 0.5 * cross.sum()
+        first += (cross[:, None] * (p + q)).sum(axis=0) / 6.0
+        polar += (cross * (p[:, 0] ** 2 + p[:, 0] * q[:, 0] + q[:, 0] ** 2
+                           + p[:, 1] ** 2 + p[:, 1] * q[:, 1] + q[:, 1] ** 2)).sum() / 12.0
+    if area < 0.0:  # clockwise outer loop: every sum flips sign together
+        area, first, polar = -area, -first, -polar
+    if not area > 0.0:
+        raise ValueError("the outline encloses no area")
+    c = first / area
+    return area, c, polar - area * float(c @ c)
+
+
+def box_properties(lo, hi) -> tuple[float, np.ndarray, np.ndarray]:
+    """3D box: (volume, centroid, inertia tensor per unit density about the centroid)."""
+    size = np.asarray(hi, float) - np.asarray(lo, float)
+    v = float(np.prod(size))
+    a2 = size ** 2
+    return v, 0.5 * (np.asarray(lo, float) + np.asarray(hi, float)), v / 12.0 * np.diag(
+        [a2[1] + a2[2], a2[0] + a2[2], a2[0] + a2[1]])
+
+
+def sphere_properties(center, radius) -> tuple[float, np.ndarray, np.ndarray]:
+    v = 4.0 / 3.0 * math.pi * radius ** 3
+    return v, np.asarray(center, float), 0.4 * v * radius ** 2 * np.eye(3)
+
+
+def cylinder_properties(center, axis, radius, length) -> tuple[float, np.ndarray, np.ndarray]:
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    v = math.pi * radius ** 2 * length
+    axial, perp = 0.5 * v * radius ** 2, v * (3.0 * radius ** 2 + length ** 2) / 12.0
+    return v, np.asarray(center, float), perp * np.eye(3) + (axial - perp) * np.outer(a, a)
+
+
+def mesh_properties(vertices, faces) -> tuple[float, np.ndarray, np.ndarray]:
+    """A watertight triangle mesh (either winding): trimesh's integrals."""
+    import trimesh
+
+    tm = trimesh.Trimesh(np.asarray(vertices, float), np.asarray(faces, np.int64), process=False)
+    if tm.volume < 0:
+        tm.invert()
+    return float(tm.volume), np.asarray(tm.center_mass, float), np.asarray(tm.moment_inertia, float)
+
+
+def wall_properties(wall, dim: int):
+    """(volume [m3] or area [m2], centroid (D,) [m], inertia per unit density: 3D (3, 3)
+    [m5], 2D a float [m4]) of a prepared closed wall (:class:`.build.Wall`)."""
+    w = wall.config
+    if dim == 2:
+        if w.shape == "sphere":
+            a = math.pi * w.radius ** 2
+            return a, np.asarray(w.center, float), 0.5 * a * w.radius ** 2
+        if w.shape == "box":
+            (x0, y0), (x1, y1) = w.min, w.max
+            loops = [np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])]
+        elif w.shape == "polygon":
+            loops = [np.asarray(w.points, float)]
+        else:
+            loops = [np.asarray(c, float) for c, closed in wall.chains if closed]
+        return polygon_properties(loops)
+    if w.shape == "box":
+        return box_properties(w.min, w.max)
+    if w.shape == "sphere":
+        return sphere_properties(w.center, w.radius)
+    if w.shape == "cylinder":
+        return cylinder_properties(w.center, w.axis, w.radius, w.length)
+    return mesh_properties(wall.mesh.vertices, wall.mesh.faces)
