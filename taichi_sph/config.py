@@ -316,6 +316,9 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
             from .walls.motion import Motion
 
             motion = Motion.from_config(w.motion, dim, base_dir, chk.source, w.name, index=i)
+            if motion.type == "free" and w.shape in ("plane", "polyline"):
+                chk.fail(at("motion.type"), "a closed wall for a free body (a box, sphere, cylinder, polygon or "
+                         f"watertight mesh with fluid_side = \"outside\"), not a {w.shape}", show_got=False)
             if w.shape == "plane":
                 # its field covers the domain only, so it may move only along itself (a sliding plate)
                 n = [c / math.sqrt(sum(x * x for x in w.normal)) for c in w.normal]

@@ -49,6 +49,11 @@ class SimulationError(RuntimeError):
     """The run cannot go on (non-finite values, every element lost)."""
 
 
+class BodyLeftDomain(SimulationError):
+    """A free body's centre of mass left the domain box (the run stops with files kept)."""
+    stopped = "body_left_domain"  # summary.json's "stopped"
+
+
 class CheckpointError(ValueError):
     """A checkpoint that cannot be used (missing, corrupt, of another build); names the file."""
 

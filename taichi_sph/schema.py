@@ -301,11 +301,12 @@ MOTION = Section("walls.motion", "Rigid motion of a wall (optional): prescribed 
 
 def _motion_keys(kind: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """(required, optional) keys of a motion type, from MOTION: the required ones in schema order;
-    the optional ones too, but the type's own keys before those every type takes."""
+    the optional ones too, but the type's own keys before the shared ones."""
     taken = [k for k in MOTION.keys if not k.types or kind in k.types]
     required = tuple(k.name for k in taken if kind in k.required_by or k.default is REQUIRED)
     optional = [k for k in taken if k.name not in required]
-    return required, tuple(k.name for k in sorted(optional, key=lambda k: not k.types))
+    # a type's own keys first, then those it shares with some types, then those of every type
+    return required, tuple(k.name for k in sorted(optional, key=lambda k: 2 if not k.types else len(k.types) > 1))
 
 
 #: motion type -> (required keys, optional keys) of its `[walls.motion]` table

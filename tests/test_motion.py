@@ -405,7 +405,7 @@ def test_bad_table_3d_and_missing_file(tmp_path):
 
 
 def test_keys_table_and_no_taichi():
-    assert set(Motion.KEYS) == {"translation", "rotation", "oscillation", "table"}
+    assert set(Motion.KEYS) == {"translation", "rotation", "oscillation", "table", "free"}
     for req, opt in Motion.KEYS.values():
         assert "type" in req and "start_time" in opt
     # importing the module loads no Taichi (checked in a fresh interpreter: other tests may load it)

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from ..errors import SimulationError
+from ..errors import BodyLeftDomain
 from .contact import stiffness
 from .mass_properties import wall_properties
 
@@ -43,11 +43,6 @@ NORMAL_STEP_FACTOR = 0.25  # central differences of the distance over 0.25 voxel
 # below this density ratio rho_b / rho_f the explicit coupling went unstable in the falling-box
 # measurement (docs/bodies.md, "Light bodies"): such a case is warned about
 LIGHT_BODY_RATIO = 0.1
-
-
-class BodyLeftDomain(SimulationError):
-    """A free body's centre of mass left the domain box."""
-    stopped = "body_left_domain"
 
 
 def _skew(w):
@@ -142,7 +137,6 @@ class RigidBody:
     def reset(self) -> None:
         s, d = self.spec, self.dim
         self.c = self.c0.copy()                       # centre of mass [m]
-        self.v = np.asarray(s.velocity, float).copy()  # its velocity [m/s]
         self.q = np.array([1.0, 0.0, 0.0, 0.0])       # rotation since t = 0 (3D)
         self.angle = 0.0                              # rotation since t = 0 [rad] (2D, counter-clockwise)
         self.released = 0.0  # 1 once the start time has come (a float for the checkpoint)
@@ -229,6 +223,21 @@ class RigidBody:
         return 0.5 * self.mass * float(self.v @ self.v) + rot
 
     # --- the step -------------------------------------------------------------------
+    def begin_step(self) -> None:
+        """Remember the momenta and loads at the start of a step (for the reactions)."""
+        self._start = (self.mass * self.v.copy(), self.L.copy(), self.force.copy(), self.torque.copy())
+
+    def end_step(self, dt: float) -> None:
+        """The constraints' reaction over the step: the momentum change less the impulse of
+        the applied loads (trapezoidal, as the two half kicks), per second."""
+        if not self.constrained or dt <= 0:
+            return
+        p0, l0, f0, t0 = self._start
+        self.reaction_force = (self.mass * self.v - p0) / dt - 0.5 * (f0 + self.force)
+        self.reaction_torque = (self.L - l0) / dt - 0.5 * (t0 + self.torque)
+        if self.dim == 2:
+            self.reaction_torque[:2] = 0.0
+
     def kick(self, h: float) -> None:
         """Half a kick of V and L by the loads of the last evaluation, then the constraints."""
         v_free = self.v + h * self.force / self.mass
@@ -246,11 +255,9 @@ class RigidBody:
             self.v[self.lock_lin] = 0.0
         if self.constrained:
             self.L = self._inertia_world() @ self.omega
-            self.reaction_force = self.mass * (self.v - v_free) / h if h > 0 else np.zeros(self.dim)
-            self.reaction_torque = (self.L - L_free) / h if h > 0 else np.zeros(3)
 
-    def _omega_of(self, L):
-        iw = self._inertia_world()
+    def _omega_of(self, L, iw=None):
+        iw = self._inertia_world() if iw is None else iw
         if self.dim == 2:
             return np.array([0.0, 0.0, 0.0 if self.lock_rot[0] else L[2] / iw[2, 2]])
         free = ~self.lock_rot
@@ -284,13 +291,20 @@ class RigidBody:
             n, r, _ = self._hinge_terms()
             turn = _quat_matrix(_quat_of_rotvec(self.omega * dt))
             self.c = self.hinge["point"] + (turn @ r)[: self.dim]
+            self.v = np.cross(self.omega, turn @ r)[: self.dim]  # a rigid turn about the pivot
         else:
             self.c = self.c + dt * self.v
         if self.dim == 2:
             self.angle += self.omega[2] * dt
-        else:
-            self.q = _quat_mul(_quat_of_rotvec(self.omega * dt), self.q)
-            self.q /= np.linalg.norm(self.q)
+            return
+        if self.hinge is None:
+            # midpoint rule: Omega of L at the pose turned by half the step (second order;
+            # the pose at the step's start alone makes the energy drift in proportion to dt)
+            half = _quat_mul(_quat_of_rotvec(0.5 * dt * self.omega), self.q)
+            r = _quat_matrix(half / np.linalg.norm(half))
+            self.omega = self._omega_of(self.L, r @ self.inertia0 @ r.T)
+        self.q = _quat_mul(_quat_of_rotvec(self.omega * dt), self.q)
+        self.q /= np.linalg.norm(self.q)
 
     def set_loads(self, fluid_force, fluid_torque, contact_force, contact_torque, gravity) -> None:
         """The loads of this evaluation (torques about c); the spring's are added here."""
@@ -363,6 +377,7 @@ class BodySet:
         for b in self.bodies:
             if not b.released and t >= b.spec.start_time:
                 b.release()
+            b.begin_step()
             if b.released:
                 b.kick(0.5 * dt)
                 b.drift(dt)
@@ -373,6 +388,7 @@ class BodySet:
         for b in self.bodies:
             if b.released:
                 b.kick(0.5 * dt)
+            b.end_step(dt)
         self._check_domain(t)
 
     def update_loads(self, t: float) -> None:

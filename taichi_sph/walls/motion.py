@@ -516,7 +516,7 @@ class _Table(Motion):
 # --------------------------------------------------------------------------- free bodies
 
 DOF_NAMES = {2: ("x", "y", "rz"), 3: ("x", "y", "z", "rx", "ry", "rz")}
-_HINGE_KEYS = {2: ("point",), 3: ("point", "axis")}
+_HINGE_KEYS = {2: ("point", "axis"), 3: ("point", "axis")}
 _SPRING_KEYS = ("anchor", "stiffness", "damping", "rest_length", "attachment", "compression")
 
 
@@ -568,6 +568,19 @@ class FreeBody(Motion):
         if b.hinge is not None and b.locked:
             w.refuse("hinge", "expected either 'hinge' or 'locked', not both (a hinge locks every other degree "
                               "of freedom)")
+        if b.hinge is not None and "velocity" in cfg:
+            w.refuse("velocity", "not with a hinge: a hinged body's velocity follows from its angular velocity "
+                                 "about the axis (give angular_velocity)")
+        if b.hinge is not None and dim == 3 and np.linalg.norm(np.cross(b.angular_velocity, b.hinge["axis"])) > \
+                1e-12 * max(1.0, float(np.linalg.norm(b.angular_velocity))):
+            w.refuse("angular_velocity", "expected an initial angular velocity along the hinge axis "
+                                         f"{b.hinge['axis'].round(6).tolist()}, got {b.angular_velocity.tolist()}")
+        for axis, name in enumerate(names):
+            initial = (b.velocity[axis] if axis < dim else
+                       b.angular_velocity if dim == 2 else b.angular_velocity[axis - 3])
+            if name in b.locked and initial != 0.0:
+                w.refuse("locked", f"'{name}' is locked but the initial "
+                         f"{'velocity' if axis < dim else 'angular_velocity'} has a non-zero {name} component")
         b.spring = cls._spring(cfg, dim, w) if "spring" in cfg else None
         b.contact_stiffness_factor = w.number(cfg, "contact_stiffness_factor", "-", positive=True, default=1.0)
         b.contact_damping_factor = w.number(cfg, "contact_damping_factor", "-", nonneg=True, default=0.5)
@@ -610,6 +623,10 @@ class FreeBody(Motion):
             w.refuse("hinge.point", "missing: the point the hinge axis passes through [m]")
         point = sub.vector(t, "point", dim, "m")
         if dim == 2:
+            if "axis" in t:
+                axis = sub.vector(t, "axis", 3, "-", nonzero=True)
+                if abs(axis[0]) > 1e-12 * np.linalg.norm(axis) or abs(axis[1]) > 1e-12 * np.linalg.norm(axis):
+                    w.expected("hinge.axis", "[0, 0, 1] or [0, 0, -1] in 2D (or no axis)", t["axis"])
             return {"point": point, "axis": np.array([0.0, 0.0, 1.0])}
         if "axis" not in t:
             w.refuse("hinge.axis", "missing: the hinge's axis direction (3D)")
