@@ -1,6 +1,6 @@
 """Generate the wall meshes of the shipped cases (small binary STL files, metres).
 
-    python boundaries/make_meshes.py        # rewrites funnel.stl, paddle.stl, obstacle.stl here
+    python boundaries/make_meshes.py        # rewrites funnel.stl, paddle.stl, obstacle.stl, crate.stl here
 
 - funnel.stl    open surface of revolution about the z axis (open top and bottom): a cone
                 from r = 0.15 m at z = 0.35 m down to r = 0.03 m at z = 0.20 m, then a spout
@@ -11,6 +11,13 @@
                 fluid trapped there gets squeezed; see the README's limitations.)
 - obstacle.stl  closed cube of edge 0.1 m centred at the origin (placed and turned by the
                 case's rotate/translate).
+- crate.stl     closed box 0.12 x 0.12 x 0.08 m (x, y, z) centred at the origin with every edge
+                bevelled at 45 deg by 0.01 m (the convex hull of the box's corners cut back
+                along each edge: 6 faces, 12 bevels, 8 corner triangles, 44 triangles). Point
+                symmetric about its centre, so at relative density 0.5 it floats with the centre
+                on the waterline in any pose, upright with a draft of 0.04 m (half its height);
+                wide enough (0.12 > sqrt(1.5) x 0.08 m) to float upright stably. The free body of
+                cases/box_drop_3d.toml.
 """
 
 from __future__ import annotations
@@ -28,6 +35,8 @@ PADDLE_SPAN = 0.30  # [m] tip to tip
 PADDLE_WIDTH = 0.03  # [m]
 PADDLE_HEIGHT = 0.10  # [m] along z
 OBSTACLE_EDGE = 0.10  # [m]
+CRATE_EXTENTS = (0.12, 0.12, 0.08)  # [m] x, y, z
+CRATE_BEVEL = 0.01  # [m] cut back from each edge along both faces
 
 
 def funnel() -> trimesh.Trimesh:
@@ -56,8 +65,20 @@ def obstacle() -> trimesh.Trimesh:
     return trimesh.creation.box(extents=[OBSTACLE_EDGE] * 3)
 
 
+def crate() -> trimesh.Trimesh:
+    half = np.asarray(CRATE_EXTENTS) / 2
+    inner = half - CRATE_BEVEL
+    pts = []
+    for sign in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T:
+        for axis in range(3):  # the corner cut back along the two edges that leave it across `axis`
+            p = inner.copy()
+            p[axis] = half[axis]
+            pts.append(sign * p)
+    return trimesh.convex.convex_hull(np.array(pts))
+
+
 def main() -> None:
-    for name, mesh in (("funnel", funnel()), ("paddle", paddle()), ("obstacle", obstacle())):
+    for name, mesh in (("funnel", funnel()), ("paddle", paddle()), ("obstacle", obstacle()), ("crate", crate())):
         path = HERE / f"{name}.stl"
         mesh.export(path)
         print(f"{path.name}: {len(mesh.faces)} triangles, watertight {mesh.is_watertight}")

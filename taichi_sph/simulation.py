@@ -73,7 +73,10 @@ class Simulation:
         self.checkpoint_path = None  # the checkpoint this simulation was restored from (from_checkpoint)
         self.checkpoint_meta = None
         self.reset()
-        self.warnings += report.case_warnings(self.config, plan.rest_limits(self.config, self.consts))
+        limits = plan.rest_limits(self.config, self.consts)
+        self.warnings += report.case_warnings(self.config, limits)
+        if self.bodies:
+            self.warnings += self.bodies.warnings(self.config.source, min(limits.values()))
 
     # --- construction -------------------------------------------------------------
     @classmethod

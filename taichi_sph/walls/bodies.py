@@ -32,17 +32,17 @@ import math
 import numpy as np
 
 from ..errors import BodyLeftDomain
+from ..integrator import CONTACT_DENSITY_MARGIN, CONTACT_STEP_FACTOR
 from .contact import stiffness
 from .mass_properties import wall_properties
 
 MAX_ROTATION_PER_STEP = 0.01  # [rad] a body turns at most this much in one step
-CONTACT_STEP_FACTOR = 0.5  # dt <= 0.5 / (omega (1 + f_d)), omega of all the body's contact springs
 POINT_SPACING_FACTOR = 0.5  # contact points s0/2 apart on the body's surface
 FRICTION_SPEED = 1e-4  # [m/s] below this slip speed the friction force grows linearly (regularised Coulomb)
 NORMAL_STEP_FACTOR = 0.25  # central differences of the distance over 0.25 voxel for the contact normal
-# below this density ratio rho_b / rho_f the explicit coupling went unstable in the falling-box
-# measurement (docs/bodies.md, "Light bodies"): such a case is warned about
-LIGHT_BODY_RATIO = 0.1
+# below this density ratio rho_b / rho_f the explicit coupling went unstable in the rising-box
+# measurement (docs/bodies.md, "Light bodies": stable at 0.005, blew up at 0.003): warned about
+LIGHT_BODY_RATIO = 0.005
 
 
 def _skew(w):
@@ -466,10 +466,16 @@ class BodySet:
 
     # --- step limits, domain ---------------------------------------------------------------
     def static_limit(self, sound_speed: float) -> float:
-        """[s] the contact springs of every surface point at once (an upper bound on what touches)."""
+        """[s] The body's springs against its mass: the fluid elements' on its surface (one
+        per s0^(D-1) of it, each of (2-50)), and its contact points' against the other walls
+        (all of them at once: an upper bound on what touches)."""
         best = math.inf
         cs = self.consts
         for b in self.bodies:
+            wc = self.host.geometry[b.index].config
+            k_fluid = (stiffness(wc.stiffness_factor, CONTACT_DENSITY_MARGIN * cs.rho0, sound_speed, cs.element_size,
+                                 self.dim) * b.point_area.sum() / cs.element_size ** (self.dim - 1))
+            best = min(best, CONTACT_STEP_FACTOR / (math.sqrt(k_fluid / b.mass) * (1.0 + wc.damping_factor)))
             fk = max((wg.config.stiffness_factor for k, wg in enumerate(self.host.geometry) if k != b.index),
                      default=0.0)
             if fk == 0.0:
@@ -479,6 +485,23 @@ class BodySet:
             omega = math.sqrt(k_all / b.mass) * (1.0 + b.spec.contact_damping_factor)
             best = min(best, CONTACT_STEP_FACTOR / omega)
         return best
+
+    def warnings(self, source: str, fluid_limit: float) -> list[str]:
+        """Warnings about the bodies of a case: too light for the explicit coupling, or light
+        enough that their springs cut the step below the fluid's own limit `fluid_limit` [s]."""
+        out = []
+        rho_f = self.consts.rho0
+        for b in self.bodies:
+            ratio = b.density / rho_f
+            if ratio < LIGHT_BODY_RATIO:
+                out.append(f"{source}: [[walls]] '{b.name}' motion: a free body of {ratio:.3g} times the fluid's "
+                           f"density; below {LIGHT_BODY_RATIO:g} the explicit coupling is known to go unstable "
+                           f"(docs/bodies.md): make it heavier or model it as a prescribed motion")
+        limit = self.static_limit(self.host.config.fluid.sound_speed)
+        if limit < fluid_limit:
+            out.append(f"{source}: free bodies: their mass against the springs on their surface limits the time "
+                       f"step to {limit:.3g} s (the fluid alone: {fluid_limit:.3g} s)")
+        return out
 
     def _step_limit(self) -> float:
         best = math.inf

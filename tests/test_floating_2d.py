@@ -1,0 +1,109 @@
+"""Free bodies in water, 2D, against Archimedes and the metacentric criterion (docs/bodies.md):
+
+- a box of relative density s = 0.7 (locked upright: x and rz, since s (1 - s) > 1/6 would roll
+  it) floats with a draft within 2 % of 0.7 a (the issue's acceptance criterion);
+- a square of s = 0.85 started 10 degrees off upright comes back to within 3 degrees of it
+  (GM = a / (12 s) - a (1 - s) / 2 = 0.023 a > 0: stable);
+- a square of s = 0.5 started 2 degrees off upright rolls past 30 degrees (GM < 0).
+
+The draft is the far-field free surface less the bottom of the box: the surface is the top
+element of each s0 column near the tank walls plus s0/2 (an element stands for the s0 x s0
+cell around it), averaged over the columns and the samples.  At a = 20 s0 with
+method.wall_pressure_correction (on in these runs): draft -0.9 % (without: +2.9 %; a = 10 s0:
+-3.9 % / +5.9 %), the s = 0.85 square at 1.2 degrees after 4 s (a = 10 s0: it settled near
+5.5 degrees, not resolving GM = 0.23 s0).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from taichi_sph.simulation import Simulation
+
+pytestmark = pytest.mark.validation  # three runs: ~25 s + ~60 s + ~10 s on this project's 2-core machine
+
+A = 0.1  # [m] side of the box
+DEPTH = 0.15  # [m] water
+WIDTH = 0.5  # [m] tank
+G = 9.81
+DRAFT_TOL = 0.02  # relative, the issue's criterion
+UPRIGHT_TOL = 3.0  # [deg]
+ROLLED = 30.0  # [deg]
+
+
+def _case(s0, rel, tilt_deg, end_time, locked=()):
+    """Tank of water DEPTH deep, a square of side A and relative density `rel` centred at its
+    upright equilibrium, turned by `tilt_deg` (a polygon: the seeding leaves its inside dry)."""
+    yc = DEPTH - rel * A + 0.5 * A
+    th = math.radians(tilt_deg)
+    rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+    square = 0.5 * A * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    points = (square @ rot.T + [0.5 * WIDTH, yc]).tolist()
+    return {
+        "case": {"name": "floating", "dimension": 2, "end_time": end_time, "output_interval": 0.1,
+                 "history_interval": 0.01},
+        "domain": {"min": [-0.05, -0.05], "max": [WIDTH + 0.05, 0.45]},
+        "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 12.0, "gravity": [0.0, -G]},
+        "method": {"element_size": s0, "artificial_viscosity": 0.05, "wall_pressure_correction": True},
+        "fluid_blocks": [{"min": [0.0, 0.0], "max": [WIDTH, DEPTH], "hydrostatic": True}],
+        "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [WIDTH, 0.4], "damping_factor": 1.0},
+                  {"name": "box", "shape": "polygon", "points": points, "fluid_side": "outside",
+                   "damping_factor": 1.0,
+                   "motion": {"type": "free", "density": 1000.0 * rel, "locked": list(locked)}}],
+    }
+
+
+def _surface(sim, s0):
+    """Far-field free surface [m]: the top element of each s0 column within 0.1 m of the
+    tank's side walls, plus s0/2, averaged."""
+    x = sim.positions().astype(float)
+    far = (x[:, 0] < 0.1) | (x[:, 0] > WIDTH - 0.1)
+    cols = np.floor(x[far, 0] / s0).astype(int)
+    top = np.full(cols.max() + 1, -np.inf)
+    np.maximum.at(top, cols, x[far, 1])
+    return float(top[np.isfinite(top)].mean()) + 0.5 * s0
+
+
+def _run(raw, sample_from, every=0.02):
+    """Run to the end time; samples (t, angle [deg], c, far-field surface) from `sample_from` [s]."""
+    sim = Simulation.from_dict(raw, arch="cpu")
+    body = sim.bodies.bodies[0]
+    s0 = raw["method"]["element_size"]
+    tilt = math.degrees(math.atan2(raw["walls"][1]["points"][1][1] - raw["walls"][1]["points"][0][1],
+                                   raw["walls"][1]["points"][1][0] - raw["walls"][1]["points"][0][0]))
+    out = []
+    nxt = sample_from
+    while sim.time < raw["case"]["end_time"]:
+        sim.step()
+        if sim.time >= nxt:
+            out.append((sim.time, tilt + math.degrees(body.angle), body.c.copy(), _surface(sim, s0)))
+            nxt += every
+    x = sim.positions().astype(float)
+    inside = sim.wall_geometry[1].own_frame_distance((x - body.c) @ body.rotation + body.c0)
+    return out, body, inside
+
+
+def test_archimedes_draft_of_a_locked_box():
+    """s = 0.7, a = 20 s0, 1 s from rest at the expected draft: the mean draft over
+    0.3..1 s within 2 % of 0.7 a; no element inside the box at the end."""
+    s0 = 0.005
+    samples, body, inside = _run(_case(s0, 0.7, 0.0, 1.0, locked=("x", "rz")), sample_from=0.3)
+    draft = np.mean([surf - (c[1] - 0.5 * A) for _, _, c, surf in samples])
+    assert abs(draft / (0.7 * A) - 1.0) < DRAFT_TOL, (draft, 0.7 * A)
+    assert inside.min() > 0.0
+
+
+def test_stable_square_comes_back_upright():
+    """s = 0.85 started 10 degrees off upright, a = 20 s0: every sample of the last 0.5 s
+    of 3 s within 3 degrees of upright."""
+    samples, _, inside = _run(_case(0.005, 0.85, 10.0, 3.0), sample_from=2.5)
+    angles = np.array([a for _, a, _, _ in samples])
+    assert np.abs(angles).max() < UPRIGHT_TOL, angles
+    assert inside.min() > 0.0
+
+
+def test_unstable_square_rolls_over():
+    """s = 0.5 started 2 degrees off upright (a = 10 s0 suffices): past 30 degrees within 1 s."""
+    samples, _, _ = _run(_case(0.01, 0.5, 2.0, 1.0), sample_from=0.0)
+    assert max(abs(a) for _, a, _, _ in samples) > ROLLED
