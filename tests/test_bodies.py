@@ -796,3 +796,41 @@ def test_cli_exits_2_with_the_message(tmp_path, monkeypatch):
     assert err.count("\n") == 1 and err.startswith("taichi-sph: error: ") and "Traceback" not in err, err
     assert "motion.density" in err and "got both" in err, err
     assert not (tmp_path / "runs").exists()
+
+
+# --- momentum of fluid and body ----------------------------------------------------------
+MOMENTUM_2D = {
+    "case": {"name": "momentum", "dimension": 2, "end_time": 0.6, "output_interval": 0.1, "history_interval": 0.01},
+    "domain": {"min": [-0.05, -0.05], "max": [1.05, 0.45]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 15.0, "gravity": [0.0, 0.0]},
+    "method": {"element_size": 0.02},
+    "fluid_blocks": [{"min": [0.1, 0.1], "max": [0.3, 0.3], "initial_velocity": [1.0, 0.0], "hydrostatic": False}],
+    "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [1.0, 0.4]},
+              {"name": "body", "shape": "box", "min": [0.4, 0.15], "max": [0.5, 0.25], "fluid_side": "outside",
+               "motion": {"type": "free", "density": 1000.0}}],
+}
+MOMENTUM_TOL = 0.01  # relative to the initial momentum, the issue's criterion
+
+
+@pytest.mark.validation  # build + 0.6 s of a 100-element blob: ~8 s
+def test_fluid_and_body_momentum_changes_by_the_tank_impulse():
+    """Gravity off, a blob of water thrown at a free box in a closed tank: the momentum of
+    fluid and box changes only by the impulse of the tank (trapezoidal sum of its load over
+    the steps), within 1 % of the initial momentum (measured: 4e-8 at s0 = 0.01 m)."""
+    from taichi_sph.simulation import Simulation
+
+    sim = Simulation.from_dict(copy.deepcopy(MOMENTUM_2D), arch="cpu")
+    b = sim.bodies.bodies[0]
+
+    def momentum():
+        return sim.mass * sim.velocities().astype(float).sum(axis=0) + b.mass * b.v
+
+    p0, impulse, f_prev = momentum(), np.zeros(2), sim.wall_forces()["tank"]
+    while sim.time < MOMENTUM_2D["case"]["end_time"]:
+        dt = sim.step()
+        f = sim.wall_forces()["tank"]
+        impulse -= 0.5 * dt * (f + f_prev)  # the tank's load is the force on it: minus that on the fluid
+        f_prev = f
+    assert b.v[0] > 0.1  # the blob did push the box
+    err = np.linalg.norm(momentum() - p0 - impulse) / np.linalg.norm(p0)
+    assert err < MOMENTUM_TOL, err

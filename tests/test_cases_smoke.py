@@ -31,6 +31,8 @@ ELEMENTS = {  # elements each shipped case seeds (measured; the counts its comme
     "couette_2d": 200,  # 20 across the gap x 10 along the periodic x
     "dam_break_2d": 5000,  # 50 x 100
     "dam_break_3d": 32000,  # 20 x 40 x 40
+    "flap_2d": 6932,  # layer 200 x 20 + column 50 x 60, less the 68 where the flap stands
+    "floating_box_2d": 6000,  # 120 x 50 (the box starts above the water)
     "funnel_3d": 1728,  # 12^3
     "heated_channel_2d": 100,  # 10 across x 10 along x
     "heated_plate_2d": 200,  # 20 across the gap x 10 along x

@@ -112,6 +112,29 @@ def test_a_restore_in_place_is_bit_identical_3d(tmp_path):
         sim.restore_arrays(saved)
 
 
+FREE_BODY_2D = copy.deepcopy(TINY_CASE)
+FREE_BODY_2D["walls"].append({"name": "crate", "shape": "box", "min": [0.02, 0.2], "max": [0.08, 0.24],
+                              "fluid_side": "outside",
+                              "motion": {"type": "free", "density": 600.0, "velocity": [0.2, -0.5],
+                                         "angular_velocity": 3.0,
+                                         "spring": {"anchor": [0.05, 0.38], "stiffness": 50.0, "damping": 1.0}}})
+
+
+def test_a_restart_with_a_free_body_is_bit_identical(tmp_path):
+    """A free body (falling onto the water on a spring, turning) restarts exactly: its state,
+    the loads of its next half kick and the walls' contact loads are in the checkpoint."""
+    sim = Simulation.from_dict(copy.deepcopy(FREE_BODY_2D), arch="cpu")
+    _steps(sim, STEPS)
+    sim.save_checkpoint(tmp_path / "half.npz")
+    _steps(sim, STEPS)
+    straight = sim.checkpoint_arrays()
+    assert straight["bodies/crate.angle"] != 0.0 and straight["bodies/crate.v"][0] != 0.0
+    resumed = Simulation.from_checkpoint(tmp_path / "half.npz", arch="cpu")
+    _steps(resumed, STEPS)
+    _assert_same_state(resumed.checkpoint_arrays(), straight)
+    assert resumed.wall_forces()["crate"].tolist() == sim.wall_forces()["crate"].tolist()
+
+
 def _sigterm_at(step):
     def progress(p):
         if p.steps == step:
