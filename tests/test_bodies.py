@@ -834,3 +834,74 @@ def test_fluid_and_body_momentum_changes_by_the_tank_impulse():
     assert b.v[0] > 0.1  # the blob did push the box
     err = np.linalg.norm(momentum() - p0 - impulse) / np.linalg.norm(p0)
     assert err < MOMENTUM_TOL, err
+
+
+SINK_2D = {
+    "case": {"name": "sink", "dimension": 2, "end_time": 1.0, "output_interval": 0.1, "history_interval": 0.01},
+    "domain": {"min": [-0.05, -0.05], "max": [0.35, 0.35]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 10.0, "gravity": [0.0, -9.81]},
+    "method": {"element_size": 0.01, "artificial_viscosity": 0.05},
+    "fluid_blocks": [{"min": [0.0, 0.0], "max": [0.3, 0.1]}],
+    "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [0.3, 0.3], "damping_factor": 1.0},
+              {"name": "stone", "shape": "box", "min": [0.13, 0.15], "max": [0.17, 0.19], "fluid_side": "outside",
+               "motion": {"type": "free", "density": 2500.0, "velocity": [0.3, 0.0]}}],
+}
+
+
+@pytest.mark.validation  # build + 1 s of 300 elements: ~7 s
+def test_a_sinking_body_keeps_out_of_the_tank_and_the_fluid_out_of_it():
+    """A stone (2.5 times the water's density) thrown into a shallow tank: it splashes in,
+    sinks and settles; its surface points never get deeper into the tank wall than the
+    contact reach h_n (measured: they stay 0.0067 m away, on the layer of elements under it),
+    and no element is ever inside it (sampled every 50 steps)."""
+    from taichi_sph.simulation import Simulation
+
+    sim = Simulation.from_dict(copy.deepcopy(SINK_2D), arch="cpu")
+    b, tank, stone = sim.bodies.bodies[0], sim.wall_geometry[0], sim.wall_geometry[1]
+    reach = tank.config.normal_distance_factor * sim.element_size
+    deepest, inside = np.inf, np.inf
+    while sim.time < SINK_2D["case"]["end_time"]:
+        sim.step()
+        deepest = min(deepest, tank.own_frame_distance(b.world_points()).min())
+        if sim.steps % 50 == 0:
+            x = sim.positions().astype(float)
+            inside = min(inside, stone.own_frame_distance((x - b.c) @ b.rotation + b.c0).min())
+    assert b.c[1] < 0.05  # it did sink to the floor
+    assert deepest > -reach, deepest
+    assert inside > 0.0, inside
+
+
+SLIDE_2D = {
+    "case": {"name": "slide", "dimension": 2, "end_time": 0.6, "output_interval": 0.1, "history_interval": 0.01},
+    "domain": {"min": [-0.05, -0.05], "max": [1.05, 0.35]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 10.0, "gravity": [0.0, -G]},
+    "method": {"element_size": 0.01},
+    "fluid_blocks": [{"min": [0.9, 0.0], "max": [1.0, 0.05]}],  # far away
+    # bottom at the contact spring's rest under its weight: h_n - m g / (N K) = 0.005 - 0.0002 m
+    "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [1.0, 0.3]},
+              {"name": "crate", "shape": "box", "min": [0.1, 0.0048], "max": [0.14, 0.0448], "fluid_side": "outside",
+               "motion": {"type": "free", "density": 2500.0, "velocity": [1.0, 0.0], "friction": 0.3}}],
+}
+SLIDE_TOL = 0.01  # relative, sliding distance
+
+
+@pytest.mark.validation  # build + 0.6 s: ~5 s
+def test_a_crate_slides_to_rest_under_coulomb_friction():
+    """A crate pushed along the floor at 1 m/s (no fluid near): it slides v0^2 / (2 mu g)
+    (within 1 %; measured -0.11 %), then rests (|v| < 1e-3 m/s) with the floor carrying its
+    weight (1e-3) and the friction force gone (1e-3 of m g); the floor's load is the reaction."""
+    from taichi_sph.simulation import Simulation
+
+    sim = Simulation.from_dict(copy.deepcopy(SLIDE_2D), arch="cpu")
+    b = sim.bodies.bodies[0]
+    x0 = b.c[0]
+    sim.run(SLIDE_2D["case"]["end_time"])
+    mu = SLIDE_2D["walls"][1]["motion"]["friction"]
+    assert (b.c[0] - x0) == pytest.approx(1.0 / (2 * mu * G), rel=SLIDE_TOL)
+    assert np.linalg.norm(b.v) < 1e-3
+    weight = b.mass * G
+    assert b.contact_force[1] == pytest.approx(weight, rel=1e-3)
+    assert abs(b.contact_force[0]) < 1e-3 * weight
+    tank = sim.wall_forces()["tank"]
+    np.testing.assert_allclose(sim.bodies.wall_force[0], -b.contact_force, rtol=1e-12)
+    assert tank[1] < -weight  # the floor carries the crate (and the distant water)

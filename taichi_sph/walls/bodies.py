@@ -38,7 +38,8 @@ from .mass_properties import wall_properties
 
 MAX_ROTATION_PER_STEP = 0.01  # [rad] a body turns at most this much in one step
 POINT_SPACING_FACTOR = 0.5  # contact points s0/2 apart on the body's surface
-FRICTION_SPEED = 1e-4  # [m/s] below this slip speed the friction force grows linearly (regularised Coulomb)
+FRICTION_SPEED = 1e-4  # [m/s] below this slip speed the friction force grows linearly (regularised Coulomb) ...
+FRICTION_STEP_FACTOR = 2.0  # ... or below 2 mu F_n dt / m, so that friction damps the slip by at most half per step
 NORMAL_STEP_FACTOR = 0.25  # central differences of the distance over 0.25 voxel for the contact normal
 # below this density ratio rho_b / rho_f the explicit coupling went unstable in the rising-box
 # measurement (docs/bodies.md, "Light bodies": stable at 0.005, blew up at 0.003): warned about
@@ -360,6 +361,7 @@ class BodySet:
         self.wall_torque = np.zeros((n, 3))       # ... about each wall's reference point [N m]
         self.contacts = np.zeros(n, np.int64)      # body surface points touching each wall
         self._limit = math.inf
+        self._dt = 0.0  # the step under way (friction's regularisation)
 
     def __bool__(self) -> bool:
         return bool(self.bodies)
@@ -374,6 +376,7 @@ class BodySet:
     # --- the step, around the fluid's kernel ------------------------------------------
     def predict(self, t: float, dt: float) -> None:
         """First half kick and drift of every released body over [t, t + dt]."""
+        self._dt = dt
         for b in self.bodies:
             if not b.released and t >= b.spec.start_time:
                 b.release()
@@ -435,7 +438,11 @@ class BodySet:
             f_n = np.maximum(0.0, k_pt * (reach - dt_) - c_pt * v_n)
             v_t = v_rel - v_n[:, None] * n
             slip = np.linalg.norm(v_t, axis=1)
-            f = f_n[:, None] * n - (body.spec.friction * f_n / np.maximum(slip, FRICTION_SPEED))[:, None] * v_t
+            # regularised Coulomb: linear in the slip below a speed that the whole friction force
+            # would not reverse within a step (explicit friction at rest would flip sign each step)
+            v_reg = max(FRICTION_SPEED, FRICTION_STEP_FACTOR * body.spec.friction * float(f_n.sum()) * self._dt
+                        / body.mass)
+            f = f_n[:, None] * n - (body.spec.friction * f_n / np.maximum(slip, v_reg))[:, None] * v_t
             ftot = f.sum(axis=0)
             force += ftot
             torque += self._moment(xt - body.c, f)
