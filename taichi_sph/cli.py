@@ -245,6 +245,13 @@ def format_info(info: dict, end_time: float) -> str:
                                      f"field {about}{f['stored_nodes']} of {f['grid_nodes']} grid nodes in the "
                                      f"stored band ({f['source']})"))
         rows.append(("", laws[name]))
+    for name, b in d.pop("free_bodies").items():
+        inertia = b["inertia_kg_m2"]
+        rows.append((f"free body {name}", f"mass {b['mass_kg']:.6g} kg{'/m' if per_depth else ''} "
+                                          f"({b['density_ratio']:.4g} of the fluid's density), centre of mass "
+                                          f"{[round(c, 6) for c in b['center_of_mass_m']]} m, inertia "
+                                          + (f"{float(inertia):.6g} kg m2/m" if per_depth else
+                                             f"diag {[round(inertia[i][i], 9) for i in range(3)]} kg m2")))
     thermal = d.pop("thermal")
     if thermal is not None:
         rows.append(("thermal", f"Pr = {thermal['prandtl']:.4g}, alpha = {thermal['diffusivity_m2_s']:.4g} m2/s"))

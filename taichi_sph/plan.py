@@ -225,6 +225,7 @@ def info_numbers(cfg, backend_name: str, precision: str, particles: int, particl
         "wall_stiffness": {w.name: wall_stiffness(cfg, w.name) for w in cfg.walls},
         "wall_fields": reports,
         "wall_laws": {w.name: wall_law_text(cfg, k) for k, w in enumerate(cfg.walls)},
+        "free_bodies": free_body_info(cfg, walls),
         "thermal": thermal_info(cfg),
         "memory_bytes": {
             "particles": per_particle * int(particles),
@@ -234,6 +235,20 @@ def info_numbers(cfg, backend_name: str, precision: str, particles: int, particl
         },
         "output": output_estimate(cfg, int(particles), real_bytes),
     }
+
+
+def free_body_info(cfg, walls) -> dict:
+    """{wall name: {"mass_kg", "volume_m3", "density_ratio", "center_of_mass_m", "inertia_kg_m2"}}
+    of the free bodies (2D: per m depth; 3D inertia a 3x3 list)."""
+    from .walls.mass_properties import body_properties
+
+    out = {}
+    for w in walls:
+        if getattr(w.config.motion, "type", None) == "free":
+            volume, mass, c0, inertia = body_properties(w, w.config.motion, cfg.case.dimension)
+            out[w.name] = {"mass_kg": mass, "volume_m3": volume, "density_ratio": mass / volume / cfg.fluid.density,
+                           "center_of_mass_m": c0.tolist(), "inertia_kg_m2": np.asarray(inertia).tolist()}
+    return out
 
 
 def prepared_walls(cfg, warnings: list):

@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import BodyLeftDomain
 from ..integrator import CONTACT_DENSITY_MARGIN, CONTACT_STEP_FACTOR
 from .contact import stiffness
-from .mass_properties import wall_properties
+from .mass_properties import body_properties
 
 MAX_ROTATION_PER_STEP = 0.01  # [rad] a body turns at most this much in one step
 POINT_SPACING_FACTOR = 0.5  # contact points s0/2 apart on the body's surface
@@ -110,18 +110,9 @@ class RigidBody:
 
     def __init__(self, index: int, wall, spec, dim: int, element_size: float, outline):
         self.index, self.name, self.spec, self.dim = index, wall.name, spec, dim
-        volume, centroid, unit_inertia = wall_properties(wall, dim)
-        self.volume = volume  # [m3] (2D: m2)
-        self.mass = spec.mass if spec.mass is not None else spec.density * volume
-        self.density = self.mass / volume
-        inertia = unit_inertia * self.density
-        self.c0 = centroid.copy() if spec.center_of_mass is None else np.asarray(spec.center_of_mass, float)
-        shift = self.c0 - centroid  # the centroid's inertia carried to the centre of mass (parallel axes)
-        if dim == 2:
-            inertia = inertia + self.mass * float(shift @ shift)
-        else:
-            inertia = inertia + self.mass * (float(shift @ shift) * np.eye(3) - np.outer(shift, shift))
-        self.inertia0 = spec.inertia if spec.inertia is not None else inertia  # about c0, axes at t = 0
+        # volume [m3] (2D: m2), mass, centre of mass and inertia about it (axes at t = 0)
+        self.volume, self.mass, self.c0, self.inertia0 = body_properties(wall, spec, dim)
+        self.density = self.mass / self.volume
         names = ("x", "y", "z")[:dim]
         self.lock_lin = np.array([n in spec.locked for n in names])
         self.lock_rot = np.array([n in spec.locked for n in ("rx", "ry", "rz")]) if dim == 3 else \

@@ -93,3 +93,20 @@ def wall_properties(wall, dim: int):
     if w.shape == "cylinder":
         return cylinder_properties(w.center, w.axis, w.radius, w.length)
     return mesh_properties(wall.mesh.vertices, wall.mesh.faces)
+
+
+def body_properties(wall, spec, dim: int):
+    """(volume [m3] (2D m2), mass [kg] (2D kg/m), centre of mass c0 (D,) [m], inertia about
+    c0: 3D (3, 3) [kg m2], 2D a float [kg m2/m]) of a free body: its closed wall's geometry
+    with the motion keys `spec` (:class:`.motion.FreeBody`: density or mass, optional
+    center_of_mass and inertia)."""
+    volume, centroid, unit_inertia = wall_properties(wall, dim)
+    mass = spec.mass if spec.mass is not None else spec.density * volume
+    inertia = unit_inertia * (mass / volume)
+    c0 = centroid.copy() if spec.center_of_mass is None else np.asarray(spec.center_of_mass, float)
+    shift = c0 - centroid  # the centroid's inertia carried to the centre of mass (parallel axes)
+    if dim == 2:
+        inertia = inertia + mass * float(shift @ shift)
+    else:
+        inertia = inertia + mass * (float(shift @ shift) * np.eye(3) - np.outer(shift, shift))
+    return volume, mass, c0, (spec.inertia if spec.inertia is not None else inertia)
