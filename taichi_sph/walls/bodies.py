@@ -120,6 +120,7 @@ class RigidBody:
         self.hinge = spec.hinge
         self.constrained = bool(self.hinge is not None or self.lock_lin.any() or self.lock_rot.any())
         self.points0, self.point_area = surface_points(*outline, POINT_SPACING_FACTOR * element_size)
+        self.radius = float(np.linalg.norm(self.points0 - self.c0, axis=1).max())  # [m] about c0
         self.reset()
 
     # --- state ----------------------------------------------------------------------
@@ -405,15 +406,21 @@ class BodySet:
         """Contact force on `body` and its torque about c; adds the reactions to the walls."""
         dim, cs = self.dim, self.consts
         rot_all, trans_all, lin_all, spin_all, ref_all = self.host.current_poses()
-        x = body.world_points()
+        x = None
         force = np.zeros(dim)
         torque = np.zeros(3)
         for k, wg in enumerate(self.host.geometry):
             if k == body.index:
                 continue
+            reach = wg.config.normal_distance_factor * cs.element_size
+            # broad phase: a distance changes by at most the distance moved, so no point of
+            # the body can touch a wall farther than its radius plus the reach from its centre
+            if wg.own_frame_distance(((body.c - trans_all[k]) @ rot_all[k])[None])[0] > body.radius + reach:
+                continue
+            if x is None:
+                x = body.world_points()
             x0 = (x - trans_all[k]) @ rot_all[k]  # into wall k's frame
             d = wg.own_frame_distance(x0)
-            reach = wg.config.normal_distance_factor * cs.element_size
             touch = np.nonzero(d < reach)[0]
             if touch.size == 0:
                 continue
