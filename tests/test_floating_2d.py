@@ -30,9 +30,13 @@ G = 9.81
 DRAFT_TOL = 0.02  # relative, the issue's criterion
 UPRIGHT_TOL = 3.0  # [deg]
 ROLLED = 30.0  # [deg]
+# [m/s] ~7 sqrt(g H) for the roll-over run (a qualitative criterion, passed by 20 degrees); the
+# others keep 10 sqrt(g H) = 12 m/s: at 9 m/s the s = 0.85 square still rocked to 3.02 degrees
+# in the last 0.5 s of 3 s
+STABILITY_SOUND_SPEED = 9.0
 
 
-def _case(s0, rel, tilt_deg, end_time, locked=()):
+def _case(s0, rel, tilt_deg, end_time, locked=(), sound_speed=12.0):
     """Tank of water DEPTH deep, a square of side A and relative density `rel` centred at its
     upright equilibrium, turned by `tilt_deg` (a polygon: the seeding leaves its inside dry)."""
     yc = DEPTH - rel * A + 0.5 * A
@@ -44,7 +48,7 @@ def _case(s0, rel, tilt_deg, end_time, locked=()):
         "case": {"name": "floating", "dimension": 2, "end_time": end_time, "output_interval": 0.1,
                  "history_interval": 0.01},
         "domain": {"min": [-0.05, -0.05], "max": [WIDTH + 0.05, 0.45]},
-        "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 12.0, "gravity": [0.0, -G]},
+        "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": sound_speed, "gravity": [0.0, -G]},
         "method": {"element_size": s0, "artificial_viscosity": 0.05, "wall_pressure_correction": True},
         "fluid_blocks": [{"min": [0.0, 0.0], "max": [WIDTH, DEPTH], "hydrostatic": True}],
         "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [WIDTH, 0.4], "damping_factor": 1.0},
@@ -99,11 +103,11 @@ def test_stable_square_comes_back_upright():
     of 3 s within 3 degrees of upright."""
     samples, _, inside = _run(_case(0.005, 0.85, 10.0, 3.0), sample_from=2.5)
     angles = np.array([a for _, a, _, _ in samples])
-    assert np.abs(angles).max() < UPRIGHT_TOL, angles
+    assert np.abs(angles).max() < UPRIGHT_TOL, f"largest {np.abs(angles).max():.3f} deg in 2.5..3 s"
     assert inside.min() > 0.0
 
 
 def test_unstable_square_rolls_over():
     """s = 0.5 started 2 degrees off upright (a = 10 s0 suffices): past 30 degrees within 1 s."""
-    samples, _, _ = _run(_case(0.01, 0.5, 2.0, 1.0), sample_from=0.0)
+    samples, _, _ = _run(_case(0.01, 0.5, 2.0, 1.0, sound_speed=STABILITY_SOUND_SPEED), sample_from=0.0)
     assert max(abs(a) for _, a, _, _ in samples) > ROLLED

@@ -40,6 +40,7 @@ MAX_ROTATION_PER_STEP = 0.01  # [rad] a body turns at most this much in one step
 POINT_SPACING_FACTOR = 0.5  # contact points s0/2 apart on the body's surface
 FRICTION_SPEED = 1e-4  # [m/s] below this slip speed the friction force grows linearly (regularised Coulomb) ...
 FRICTION_STEP_FACTOR = 2.0  # ... or below 2 mu F_n dt / m, so that friction damps the slip by at most half per step
+BAND_DEPTH_FACTOR = 2.0  # [s0] points deeper than this on a wall's solid side have no contact with it
 NORMAL_STEP_FACTOR = 0.25  # central differences of the distance over 0.25 voxel for the contact normal
 # below this density ratio rho_b / rho_f the explicit coupling went unstable in the rising-box
 # measurement (docs/bodies.md, "Light bodies": stable at 0.005, blew up at 0.003): warned about
@@ -421,7 +422,9 @@ class BodySet:
                 x = body.world_points()
             x0 = (x - trans_all[k]) @ rot_all[k]  # into wall k's frame
             d = wg.own_frame_distance(x0)
-            touch = np.nonzero(d < reach)[0]
+            # deeper than the band of the walls' fields an element feels no wall either: a body
+            # beyond a tank's outer face (in the air beside it) is not pulled in
+            touch = np.nonzero((d < reach) & (d > -BAND_DEPTH_FACTOR * cs.element_size))[0]
             if touch.size == 0:
                 continue
             xt, x0t, dt_ = x[touch], x0[touch], d[touch]
