@@ -100,7 +100,7 @@ def test_archimedes_draft_of_a_locked_box():
 
 def test_stable_square_comes_back_upright():
     """s = 0.85 started 10 degrees off upright, a = 20 s0: every sample of the last 0.5 s
-    of 3 s within 3 degrees of upright."""
+    of 3 s within 3 degrees of upright (measured: at most 0.56 degrees; within 3 from 2.0 s on)."""
     samples, _, inside = _run(_case(0.005, 0.85, 10.0, 3.0), sample_from=2.5)
     angles = np.array([a for _, a, _, _ in samples])
     assert np.abs(angles).max() < UPRIGHT_TOL, f"largest {np.abs(angles).max():.3f} deg in 2.5..3 s"
