@@ -905,3 +905,45 @@ def test_a_crate_slides_to_rest_under_coulomb_friction():
     tank = sim.wall_forces()["tank"]
     np.testing.assert_allclose(sim.bodies.wall_force[0], -b.contact_force, rtol=1e-12)
     assert tank[1] < -weight  # the floor carries the crate (and the distant water)
+
+
+COLLISION_2D = {
+    "case": {"name": "collision", "dimension": 2, "end_time": 0.3, "output_interval": 0.1, "history_interval": 0.01},
+    "domain": {"min": [-0.05, -0.05], "max": [1.05, 0.45]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 10.0, "gravity": [0.0, 0.0]},
+    "method": {"element_size": 0.01},
+    "fluid_blocks": [{"min": [0.9, 0.0], "max": [1.0, 0.05]}],  # far away
+    "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0], "max": [1.0, 0.4]},
+              {"name": "a", "shape": "sphere", "center": [0.3, 0.2], "radius": 0.05, "fluid_side": "outside",
+               "motion": {"type": "free", "density": 800.0, "velocity": [0.5, 0.02]}},
+              {"name": "b", "shape": "box", "min": [0.45, 0.16], "max": [0.53, 0.24], "fluid_side": "outside",
+               "motion": {"type": "free", "density": 400.0, "velocity": [-0.3, 0.0]}}],
+}
+
+
+@pytest.mark.validation  # build + 0.3 s in air: ~5 s
+def test_two_free_bodies_collide_with_their_momentum_kept():
+    """Gravity off, a disc and a box thrown at each other in the air: they touch (through the
+    disc's points against the box's field, once per pair), bounce apart, and the momentum of
+    the two (linear, and angular about the origin) is kept to round-off (1e-9 of the initial),
+    because the reaction of the contact moves the box."""
+    from taichi_sph.simulation import Simulation
+
+    sim = Simulation.from_dict(copy.deepcopy(COLLISION_2D), arch="cpu")
+    a, b = sim.bodies.bodies
+
+    def momenta():
+        lin = a.mass * a.v + b.mass * b.v
+        ang = sum(bd.mass * (bd.c[0] * bd.v[1] - bd.c[1] * bd.v[0]) + float(bd.inertia0) * bd.omega[2]
+                  for bd in (a, b))
+        return lin, ang
+
+    lin0, ang0 = momenta()
+    touched = False
+    while sim.time < COLLISION_2D["case"]["end_time"]:
+        sim.step()
+        touched = touched or sim.wall_contacts()["b"] > 0
+    lin, ang = momenta()
+    assert touched and b.v[0] > a.v[0] and b.v[0] > 0.0  # they met and came apart, the box turned back
+    np.testing.assert_allclose(lin, lin0, rtol=0, atol=1e-9 * np.linalg.norm(lin0))
+    assert abs(ang - ang0) < 1e-9 * max(abs(ang0), np.linalg.norm(lin0))

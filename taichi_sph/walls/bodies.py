@@ -398,21 +398,25 @@ class BodySet:
         self.contacts[:] = 0
         gravity = self.host.config.fluid.gravity
         for b in self.bodies:
-            cf, ct = self._contact(b)
-            b.set_loads(force[b.index], torque[b.index], cf, ct, gravity)
+            self._contact(b)
+        for b in self.bodies:  # its contacts, and the reactions of those of the bodies listed before it
+            b.set_loads(force[b.index], torque[b.index], self.wall_force[b.index].copy(),
+                        self.wall_torque[b.index].copy(), gravity)
         self._limit = self._step_limit()
 
     # --- contact with the other walls ------------------------------------------------
     def _contact(self, body):
-        """Contact force on `body` and its torque about c; adds the reactions to the walls."""
+        """The contacts of `body`'s surface points with the other walls: the force and its
+        torque about c into its own entry of :attr:`wall_force` / :attr:`wall_torque`, the
+        reactions into the other walls' (about their reference points; a free body's is its
+        centre of mass, so the reaction moves it).  Two free bodies touch once, through the
+        points of the one listed first against the other's field."""
         dim, cs = self.dim, self.consts
         rot_all, trans_all, lin_all, spin_all, ref_all = self.host.current_poses()
         x = None
-        force = np.zeros(dim)
-        torque = np.zeros(3)
         for k, wg in enumerate(self.host.geometry):
-            if k == body.index:
-                continue
+            if k == body.index or (k in self.by_index and k < body.index):
+                continue  # itself, or a body whose points took this pair already
             reach = wg.config.normal_distance_factor * cs.element_size
             # broad phase: a distance changes by at most the distance moved, so no point of
             # the body can touch a wall farther than its radius plus the reach from its centre
@@ -445,14 +449,12 @@ class BodySet:
                         / body.mass)
             f = f_n[:, None] * n - (body.spec.friction * f_n / np.maximum(slip, v_reg))[:, None] * v_t
             ftot = f.sum(axis=0)
-            force += ftot
-            torque += self._moment(xt - body.c, f)
+            self.wall_force[body.index] += ftot
+            self.wall_torque[body.index] += self._moment(xt - body.c, f)
             self.wall_force[k] -= ftot
             self.wall_torque[k] -= self._moment(xt - ref_all[k], f)
             self.contacts[k] += touch.size
             self.contacts[body.index] += touch.size
-        self.wall_force[body.index] += force
-        return force, torque
 
     def _moment(self, r, f):
         if self.dim == 2:
