@@ -316,6 +316,12 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
             from .walls.motion import Motion
 
             motion = Motion.from_config(w.motion, dim, base_dir, chk.source, w.name, index=i)
+            periodic = [a for a in range(dim) if dom["periodic"][a]]
+            free_axes = [a for a in periodic if "xyz"[a] not in getattr(motion, "locked", ())]
+            if motion.type == "free" and motion.hinge is None and free_axes:
+                chk.fail(at("motion.locked"), f"the periodic axes {', '.join('xyz'[a] for a in free_axes)} locked "
+                         "for a free body (its field is not imaged across a periodic boundary)",
+                         list(motion.locked))
             if motion.type == "free" and w.shape in ("plane", "polyline"):
                 chk.fail(at("motion.type"), "a closed wall for a free body (a box, sphere, cylinder, polygon or "
                          f"watertight mesh with fluid_side = \"outside\"), not a {w.shape}", show_got=False)

@@ -245,7 +245,7 @@ MOTION = Section("walls.motion", "Rigid motion of a wall (optional): prescribed 
                                     "origin.", types=PRESCRIBED, required_by=("rotation",)),
     Key("axis", "vec3", None, "-", "rotation: axis direction, right-handed (3D; in 2D [0, 0, 1], the default).",
         types=("rotation",)),
-    Key("angular_velocity", "float", None, "rad/s",
+    Key("angular_velocity", "angular", None, "rad/s",
         "rotation: angular velocity about `axis` (2D: counter-clockwise positive), required; free: initial "
         "angular velocity, 2D a number (counter-clockwise), 3D a list of 3 (world axes) (default 0).",
         types=("rotation", "free"), required_by=("rotation",)),
@@ -330,6 +330,7 @@ KIND_TEXT = {
     "vec3": "list of 3 numbers",
     "motion": "table",
     "inertia": "number (2D) or list of 3 / 3x3 numbers (3D)",
+    "angular": "number (free, 3D: list of 3)",
     "names": "list of strings",
 }
 

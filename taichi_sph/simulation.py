@@ -239,6 +239,9 @@ class Simulation:
     def step(self, max_dt: float | None = None) -> float:
         """Advance one step (see :mod:`taichi_sph.integrator`); return the step taken [s]."""
         self._check_alive()
+        if self.bodies:
+            self.bodies.release_due(self.time)  # a body set free now limits this step already
+            self._dt = self._accept_dt(self._dt)
         dt = self._dt if max_dt is None else min(self._dt, max_dt)
         if self.bodies:
             self.bodies.predict(self.time, dt)  # half kick and drift: the pose this step sees

@@ -440,7 +440,9 @@ def _free_fall(c0, v0, g, t):
 
 
 def _assert_fall(c, expected):
-    err = np.linalg.norm(c - expected, axis=1) / np.linalg.norm(expected, axis=1)
+    """Relative to the distance fallen (not to |c|, which would be ~7x looser)."""
+    fallen = np.linalg.norm(expected - expected[:1], axis=1)
+    err = np.linalg.norm(c - expected, axis=1)[1:] / fallen[1:]
     assert err.max() <= FALL, f"relative error {err.max():.3g}"
 
 
@@ -809,14 +811,16 @@ MOMENTUM_2D = {
               {"name": "body", "shape": "box", "min": [0.4, 0.15], "max": [0.5, 0.25], "fluid_side": "outside",
                "motion": {"type": "free", "density": 1000.0}}],
 }
-MOMENTUM_TOL = 0.01  # relative to the initial momentum, the issue's criterion
+MOMENTUM_TOL = 1e-6  # relative to the initial momentum: the issue asks 1 %; the coupling is exact up to
+                     # f32 sums (measured 4e-8), so a tighter bound guards it
 
 
 @pytest.mark.validation  # build + 0.6 s of a 100-element blob: ~8 s
 def test_fluid_and_body_momentum_changes_by_the_tank_impulse():
     """Gravity off, a blob of water thrown at a free box in a closed tank: the momentum of
     fluid and box changes only by the impulse of the tank (trapezoidal sum of its load over
-    the steps), within 1 % of the initial momentum (measured: 4e-8 at s0 = 0.01 m)."""
+    the steps), within 1e-6 of the initial momentum (the issue's bound is 1 %; measured 4e-8 at
+    s0 = 0.01 m)."""
     from taichi_sph.simulation import Simulation
 
     sim = Simulation.from_dict(copy.deepcopy(MOMENTUM_2D), arch="cpu")
@@ -947,3 +951,47 @@ def test_two_free_bodies_collide_with_their_momentum_kept():
     assert touched and b.v[0] > a.v[0] and b.v[0] > 0.0  # they met and came apart, the box turned back
     np.testing.assert_allclose(lin, lin0, rtol=0, atol=1e-9 * np.linalg.norm(lin0))
     assert abs(ang - ang0) < 1e-9 * max(abs(ang0), np.linalg.norm(lin0))
+
+
+@pytest.mark.validation  # one build: ~5 s
+def test_light_body_warnings_and_step_limit():
+    """A body of 0.002 of the water's density: warned about (below LIGHT_BODY_RATIO, measured
+    unstable at 0.003), its step limit is 0.5 / (omega (1 + f_d)) of its mass against the fluid
+    springs on its surface or against its contact springs, the smaller (1e-12), the step taken
+    honours it, and a fixed step above it is warned about."""
+    from taichi_sph.integrator import CONTACT_DENSITY_MARGIN
+    from taichi_sph.simulation import Simulation
+    from taichi_sph.walls.bodies import LIGHT_BODY_RATIO
+    from taichi_sph.walls.contact import stiffness
+
+    raw = copy.deepcopy(COLLISION_2D)
+    raw["walls"] = raw["walls"][:2]
+    raw["walls"][1]["motion"]["density"] = 2.0
+    sim = Simulation.from_dict(raw, arch="cpu")
+    b = sim.bodies.bodies[0]
+    assert b.density / 1000.0 < LIGHT_BODY_RATIO
+    assert any("'a' motion: a free body of 0.002 times the fluid's density" in w for w in sim.warnings)
+    area = b.point_area.sum() / 0.01  # the surface in elements' faces
+    k_fluid = stiffness(0.5, CONTACT_DENSITY_MARGIN * 1000.0, 10.0, 0.01, 2) * area  # the elements on it
+    k_contact = 1.0 * stiffness(0.5, 1000.0, 10.0, 0.01, 2) * area  # its points against the tank, f_d = 0.5
+    expected = min(0.5 / math.sqrt(k_fluid / b.mass), 0.5 / (math.sqrt(k_contact / b.mass) * 1.5))
+    assert sim.bodies.static_limit(10.0) == pytest.approx(expected, rel=1e-12)
+    assert sim.time_step <= expected * (1 + 1e-6)  # (the limit passes through the f32 kernel)
+    assert any("limits the time step" in w for w in sim.warnings)
+    raw["method"]["fixed_time_step"] = 2.0 * expected
+    fixed = Simulation.from_dict(raw, arch="cpu")
+    assert any("exceeds the free bodies' step limit" in w for w in fixed.warnings)
+
+
+def test_a_free_body_on_a_periodic_axis_is_refused():
+    """A free body must not move along a periodic axis (its field is not imaged across it)."""
+    raw = copy.deepcopy(COLLISION_2D)
+    raw["domain"]["periodic"] = [True, False]
+    raw["walls"] = raw["walls"][1:2]
+    raw["walls"][0]["motion"]["velocity"] = [0.0, 0.0]
+    with pytest.raises(CaseError, match=r"motion\.locked: expected the periodic axes x locked"):
+        from taichi_sph.config import validate
+        validate(raw, "<dict>", None)
+    raw["walls"][0]["motion"]["locked"] = ["x"]
+    from taichi_sph.config import validate
+    validate(raw, "<dict>", None)  # locked along x: accepted

@@ -78,3 +78,34 @@ def test_a_body_that_leaves_the_domain_stops_the_run(tmp_path):
     assert 0.0 < summary["simulated_time_s"] < 0.2
     rows = (out_dir / "walls.csv").read_text().splitlines()
     assert len(rows) > 2 and "ball.cy" in rows[0]
+
+
+MESH_LANDING_3D = {
+    "case": {"name": "landing", "dimension": 3, "end_time": 0.12, "output_interval": 0.1, "history_interval": 0.01},
+    "domain": {"min": [-0.05, -0.05, -0.05], "max": [0.65, 0.65, 0.65]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 10.0, "gravity": [0.0, 0.0, -9.81]},
+    "method": {"element_size": 0.02},
+    "fluid_blocks": [{"min": [0.5, 0.5, 0.0], "max": [0.6, 0.6, 0.04]}],  # far away
+    "walls": [{"name": "tank", "shape": "box", "min": [0.0, 0.0, 0.0], "max": [0.6, 0.6, 0.6]},
+              {"name": "block", "shape": "mesh", "file": str(ROOT / "boundaries" / "obstacle.stl"),
+               "scale": 2.0, "translate": [0.3, 0.3, 0.1]},  # a 0.2 m cube, top at z = 0.2 m
+              {"name": "ball", "shape": "sphere", "center": [0.3, 0.3, 0.33], "radius": 0.12,
+               "fluid_side": "outside", "motion": {"type": "free", "density": 500.0, "locked": ["x", "y"]}}],
+}
+
+
+def test_a_large_body_lands_on_a_mesh_wall():
+    """A ball of radius 0.12 m (6 s0, its centre beyond the mesh field's stored band) falls
+    0.01 m onto a mesh cube: its contact points see the mesh (the broad phase does not skip a
+    wall whose field has no value at the centre) and it stays on top, no deeper than h_n."""
+    sim = Simulation.from_dict(copy.deepcopy(MESH_LANDING_3D), arch="cpu")
+    ball = sim.bodies.bodies[0]
+    block = sim.wall_geometry[1]
+    reach = block.config.normal_distance_factor * sim.element_size
+    deepest = np.inf
+    while sim.time < MESH_LANDING_3D["case"]["end_time"]:
+        sim.step()
+        deepest = min(deepest, float(block.own_frame_distance(ball.world_points()).min()))
+    assert sim.wall_contacts()["block"] > 0
+    assert deepest > -reach, deepest
+    assert ball.c[2] > 0.2 + 0.12 - reach

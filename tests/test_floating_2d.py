@@ -8,10 +8,11 @@
 
 The draft is the far-field free surface less the bottom of the box: the surface is the top
 element of each s0 column near the tank walls plus s0/2 (an element stands for the s0 x s0
-cell around it), averaged over the columns and the samples.  At a = 20 s0 with
-method.wall_pressure_correction (on in these runs): draft -0.9 % (without: +2.9 %; a = 10 s0:
--3.9 % / +5.9 %), the s = 0.85 square at 1.2 degrees after 4 s (a = 10 s0: it settled near
-5.5 degrees, not resolving GM = 0.23 s0).
+cell around it), averaged over the columns and the samples.  Measured here (a = 20 s0,
+method.wall_pressure_correction on): draft -1.06 %, the s = 0.85 square within 3 degrees from
+2.0 s and at most 0.56 degrees over 2.5..3 s.  In a 0.6 x 0.25 m tank: draft -0.9 % (without
+the correction +2.9 %; a = 10 s0: -3.9 % / +5.9 %); a = 10 s0 left the s = 0.85 square near 5.5
+degrees, not resolving GM = 0.023 a = 0.23 s0.
 """
 
 import math
@@ -29,6 +30,8 @@ WIDTH = 0.5  # [m] tank
 G = 9.81
 DRAFT_TOL = 0.02  # relative, the issue's criterion
 UPRIGHT_TOL = 3.0  # [deg]
+LIFT = 0.001  # [m] the Archimedes box starts this much above its expected floating height
+SETTLED = 0.01  # std of the draft over the window, relative to a
 ROLLED = 30.0  # [deg]
 # [m/s] ~7 sqrt(g H) for the roll-over run (a qualitative criterion, passed by 20 degrees); the
 # others keep 10 sqrt(g H) = 12 m/s: at 9 m/s the s = 0.85 square still rocked to 3.02 degrees
@@ -36,10 +39,10 @@ ROLLED = 30.0  # [deg]
 STABILITY_SOUND_SPEED = 9.0
 
 
-def _case(s0, rel, tilt_deg, end_time, locked=(), sound_speed=12.0):
+def _case(s0, rel, tilt_deg, end_time, locked=(), sound_speed=12.0, lift=0.0):
     """Tank of water DEPTH deep, a square of side A and relative density `rel` centred at its
     upright equilibrium, turned by `tilt_deg` (a polygon: the seeding leaves its inside dry)."""
-    yc = DEPTH - rel * A + 0.5 * A
+    yc = DEPTH - rel * A + 0.5 * A + lift
     th = math.radians(tilt_deg)
     rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
     square = 0.5 * A * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
@@ -89,12 +92,14 @@ def _run(raw, sample_from, every=0.02):
 
 
 def test_archimedes_draft_of_a_locked_box():
-    """s = 0.7, a = 20 s0, 1 s from rest at the expected draft: the mean draft over
-    0.3..1 s within 2 % of 0.7 a; no element inside the box at the end."""
+    """s = 0.7, a = 20 s0, 1 s from rest 0.001 m (1.4 % of the draft) above the expected draft,
+    so that it has to find its level: the mean draft over 0.3..1 s within 2 % of 0.7 a, its
+    spread there below 1 % of a (at rest); no element inside the box at the end."""
     s0 = 0.005
-    samples, body, inside = _run(_case(s0, 0.7, 0.0, 1.0, locked=("x", "rz")), sample_from=0.3)
-    draft = np.mean([surf - (c[1] - 0.5 * A) for _, _, c, surf in samples])
-    assert abs(draft / (0.7 * A) - 1.0) < DRAFT_TOL, (draft, 0.7 * A)
+    samples, body, inside = _run(_case(s0, 0.7, 0.0, 1.0, locked=("x", "rz"), lift=LIFT), sample_from=0.3)
+    drafts = np.array([surf - (c[1] - 0.5 * A) for _, _, c, surf in samples])
+    assert abs(drafts.mean() / (0.7 * A) - 1.0) < DRAFT_TOL, (drafts.mean(), 0.7 * A)
+    assert drafts.std() < SETTLED * A, drafts.std()  # it came to rest (bobbing less than 1 % of a)
     assert inside.min() > 0.0
 
 

@@ -39,7 +39,8 @@ from .mass_properties import body_properties
 MAX_ROTATION_PER_STEP = 0.01  # [rad] a body turns at most this much in one step
 POINT_SPACING_FACTOR = 0.5  # contact points s0/2 apart on the body's surface
 FRICTION_SPEED = 1e-4  # [m/s] below this slip speed the friction force grows linearly (regularised Coulomb) ...
-FRICTION_STEP_FACTOR = 2.0  # ... or below 2 mu F_n dt / m, so that friction damps the slip by at most half per step
+FRICTION_STEP_FACTOR = 2.0  # ... or below 2 mu F_n dt / m_eff, so that friction damps the slip by at most half
+                            # per step (m_eff: the smallest effective mass of a surface point, rotation included)
 BAND_DEPTH_FACTOR = 2.0  # [s0] points deeper than this on a wall's solid side have no contact with it
 NORMAL_STEP_FACTOR = 0.25  # central differences of the distance over 0.25 voxel for the contact normal
 # below this density ratio rho_b / rho_f the explicit coupling went unstable in the rising-box
@@ -211,6 +212,12 @@ class RigidBody:
             return self.v + self.omega[2] * np.stack([-r[:, 1], r[:, 0]], axis=1)
         return self.v + np.cross(self.omega, r)
 
+    def inverse_contact_mass(self) -> float:
+        """[1/kg] An upper bound on 1/m_eff of a surface point pushed along any direction:
+        1/m + r^2 / I_min (r the body's radius, I_min its smallest principal moment)."""
+        i_min = float(self.inertia0) if self.dim == 2 else float(np.linalg.eigvalsh(self.inertia0)[0])
+        return 1.0 / self.mass + self.radius ** 2 / i_min
+
     def kinetic_energy(self) -> float:
         rot = 0.5 * self.omega[2] ** 2 * float(self.inertia0) if self.dim == 2 else \
             0.5 * float(self.omega @ self._inertia_world() @ self.omega)
@@ -365,14 +372,25 @@ class BodySet:
         self.wall_force[:] = 0.0
         self.wall_torque[:] = 0.0
         self.contacts[:] = 0
+        self._dt = 0.0
+
+    def release_due(self, t: float) -> None:
+        """Release the bodies whose start time has come (before the step's size is chosen, so
+        that their initial rotation limits it)."""
+        released = False
+        for b in self.bodies:
+            if not b.released and t >= b.spec.start_time:
+                b.release()
+                released = True
+        if released:
+            self._limit = self._step_limit()
 
     # --- the step, around the fluid's kernel ------------------------------------------
     def predict(self, t: float, dt: float) -> None:
         """First half kick and drift of every released body over [t, t + dt]."""
         self._dt = dt
+        self.release_due(t)
         for b in self.bodies:
-            if not b.released and t >= b.spec.start_time:
-                b.release()
             b.begin_step()
             if b.released:
                 b.kick(0.5 * dt)
@@ -417,10 +435,13 @@ class BodySet:
         for k, wg in enumerate(self.host.geometry):
             if k == body.index or (k in self.by_index and k < body.index):
                 continue  # itself, or a body whose points took this pair already
-            reach = wg.config.normal_distance_factor * cs.element_size
+            wc = self.host.config.walls[k]  # the runtime values (Simulation.set may change them)
+            reach = wc.normal_distance_factor * cs.element_size
             # broad phase: a distance changes by at most the distance moved, so no point of
             # the body can touch a wall farther than its radius plus the reach from its centre
-            if wg.own_frame_distance(((body.c - trans_all[k]) @ rot_all[k])[None])[0] > body.radius + reach:
+            # (a mesh's grid has no distance beyond its band: inf there says nothing, test the points)
+            centre = wg.own_frame_distance(((body.c - trans_all[k]) @ rot_all[k])[None])[0]
+            if np.isfinite(centre) and centre > body.radius + reach:
                 continue
             if x is None:
                 x = body.world_points()
@@ -435,18 +456,22 @@ class BodySet:
             n = self._normals(wg, x0t) @ rot_all[k].T
             v_rel = body.point_velocities(xt) - (lin_all[k] + xt @ spin_all[k].T)
             k_pt = (body.spec.contact_stiffness_factor
-                    * stiffness(wg.config.stiffness_factor, cs.rho0, self.host.config.fluid.sound_speed,
+                    * stiffness(wc.stiffness_factor, cs.rho0, self.host.config.fluid.sound_speed,
                                 cs.element_size, dim)
                     * body.point_area[touch] / cs.element_size ** (dim - 1))
-            c_pt = body.spec.contact_damping_factor * 2.0 * np.sqrt(body.mass * k_pt / touch.size)
+            other = self.by_index.get(k)
+            # a pair of free bodies: the reduced mass of the two (both move)
+            mass = body.mass if other is None else body.mass * other.mass / (body.mass + other.mass)
+            c_pt = body.spec.contact_damping_factor * 2.0 * np.sqrt(mass * k_pt / touch.size)
             v_n = np.sum(v_rel * n, axis=1)
             f_n = np.maximum(0.0, k_pt * (reach - dt_) - c_pt * v_n)
             v_t = v_rel - v_n[:, None] * n
             slip = np.linalg.norm(v_t, axis=1)
             # regularised Coulomb: linear in the slip below a speed that the whole friction force
             # would not reverse within a step (explicit friction at rest would flip sign each step)
+            inv_mass = body.inverse_contact_mass() + (0.0 if other is None else other.inverse_contact_mass())
             v_reg = max(FRICTION_SPEED, FRICTION_STEP_FACTOR * body.spec.friction * float(f_n.sum()) * self._dt
-                        / body.mass)
+                        * inv_mass)
             f = f_n[:, None] * n - (body.spec.friction * f_n / np.maximum(slip, v_reg))[:, None] * v_t
             ftot = f.sum(axis=0)
             self.wall_force[body.index] += ftot
@@ -482,11 +507,11 @@ class BodySet:
         best = math.inf
         cs = self.consts
         for b in self.bodies:
-            wc = self.host.geometry[b.index].config
+            wc = self.host.config.walls[b.index]
             k_fluid = (stiffness(wc.stiffness_factor, CONTACT_DENSITY_MARGIN * cs.rho0, sound_speed, cs.element_size,
                                  self.dim) * b.point_area.sum() / cs.element_size ** (self.dim - 1))
             best = min(best, CONTACT_STEP_FACTOR / (math.sqrt(k_fluid / b.mass) * (1.0 + wc.damping_factor)))
-            fk = max((wg.config.stiffness_factor for k, wg in enumerate(self.host.geometry) if k != b.index),
+            fk = max((w.stiffness_factor for k, w in enumerate(self.host.config.walls) if k != b.index),
                      default=0.0)
             if fk == 0.0:
                 continue
@@ -508,7 +533,12 @@ class BodySet:
                            f"density; below {LIGHT_BODY_RATIO:g} the explicit coupling is known to go unstable "
                            f"(docs/bodies.md): make it heavier or model it as a prescribed motion")
         limit = self.static_limit(self.host.config.fluid.sound_speed)
-        if limit < fluid_limit:
+        fixed = self.host.config.method.fixed_time_step
+        if fixed is not None and fixed > limit:
+            out.append(f"{source}: [method] fixed_time_step = {fixed:g} s exceeds the free bodies' step limit "
+                       f"{limit:.3g} s (their mass against the springs on their surface): the run is likely to "
+                       f"blow up")
+        elif limit < fluid_limit:
             out.append(f"{source}: free bodies: their mass against the springs on their surface limits the time "
                        f"step to {limit:.3g} s (the fluid alone: {fluid_limit:.3g} s)")
         return out

@@ -176,12 +176,28 @@ def prepare_walls(cfg, reach: float, warnings: list) -> list[Wall]:
                                  f"for a free body (a box, sphere, cylinder, polygon or watertight mesh with "
                                  f"fluid_side = \"outside\"), got shape '{w.shape}' with fluid_side '{side}'")
         wall = Wall(name=w.name, config=w, side=side, mesh=mesh, chains=chains)
+        if getattr(w.motion, "type", None) == "free":
+            _check_body(cfg, k, wall, dim)
         for shape, s_side in pairs:
             lo, hi = grid_extent(shape, cfg.domain.min, cfg.domain.max, margin, clip=not wall.moving)
             wall.surfaces.append(Surface(shape=shape, side=s_side, lo=lo, hi=hi))
         _check_reaches_domain(cfg, k, wall, margin)
         walls.append(wall)
     return walls
+
+
+def _check_body(cfg, k, wall, dim) -> None:
+    """A free body's mass properties can be computed: a volume > 0, a positive inertia."""
+    from .mass_properties import body_properties
+
+    try:
+        volume, mass, _, inertia = body_properties(wall, wall.config.motion, dim)
+    except ValueError as exc:
+        raise WallInputError(f"{_at(cfg, k, 'motion.type')}: expected a free body that encloses a volume: "
+                             f"{exc}") from None
+    if not (volume > 0 and np.all(np.linalg.eigvalsh(np.atleast_2d(inertia)) > 0)):
+        raise WallInputError(f"{_at(cfg, k, 'motion.type')}: expected a free body with a volume and inertia > 0, "
+                             f"got volume {volume:g} and inertia {np.asarray(inertia).tolist()}")
 
 
 def band_width(w, reach: float) -> float:

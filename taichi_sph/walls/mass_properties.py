@@ -16,23 +16,35 @@ import math
 import numpy as np
 
 
+def _inside(point, loop) -> bool:
+    """Whether `point` is inside the closed `loop` (even-odd ray crossing)."""
+    x, y = point
+    p = np.asarray(loop, float)
+    q = np.roll(p, -1, axis=0)
+    crosses = (p[:, 1] > y) != (q[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs = p[:, 0] + (y - p[:, 1]) * (q[:, 0] - p[:, 0]) / (q[:, 1] - p[:, 1])
+    return bool(np.count_nonzero(crosses & (xs > x)) % 2)
+
+
 def polygon_properties(loops) -> tuple[float, np.ndarray, float]:
     """(area [m2], centroid (2,) [m], polar second moment about the centroid [m4]) of the
-    region bounded by closed loops (each (K, 2), either orientation; inner loops of the
-    opposite orientation are holes)."""
+    region bounded by closed, non-crossing loops (each (K, 2), either orientation): a loop
+    inside an odd number of the others is a hole (a 2D mesh section's loops all run
+    counter-clockwise, so the orientation cannot tell)."""
+    loops = [np.asarray(pts, float) for pts in loops]
     area = 0.0
     first = np.zeros(2)
     polar = 0.0
-    for pts in loops:
-        p = np.asarray(pts, float)
+    for k, p in enumerate(loops):
         q = np.roll(p, -1, axis=0)
         cross = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
-        area += 0.5 * cross.sum()
-        first += (cross[:, None] * (p + q)).sum(axis=0) / 6.0
-        polar += (cross * (p[:, 0] ** 2 + p[:, 0] * q[:, 0] + q[:, 0] ** 2
-                           + p[:, 1] ** 2 + p[:, 1] * q[:, 1] + q[:, 1] ** 2)).sum() / 12.0
-    if area < 0.0:  # clockwise outer loop: every sum flips sign together
-        area, first, polar = -area, -first, -polar
+        depth = sum(_inside(p[0], other) for j, other in enumerate(loops) if j != k)
+        sign = (1.0 if cross.sum() > 0 else -1.0) * (-1.0 if depth % 2 else 1.0)  # region +, hole -
+        area += sign * 0.5 * cross.sum()
+        first += sign * (cross[:, None] * (p + q)).sum(axis=0) / 6.0
+        polar += sign * (cross * (p[:, 0] ** 2 + p[:, 0] * q[:, 0] + q[:, 0] ** 2
+                                  + p[:, 1] ** 2 + p[:, 1] * q[:, 1] + q[:, 1] ** 2)).sum() / 12.0
     if not area > 0.0:
         raise ValueError("the outline encloses no area")
     c = first / area
