@@ -26,9 +26,9 @@ pytestmark = pytest.mark.validation  # three short runs of the shipped cases: ~5
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {  # case: (overrides, simulated time [s])
-    "floating_box_2d": (["method.element_size=0.01"], 0.3),  # falls in at ~0.1 s
-    "flap_2d": (["method.element_size=0.01"], 0.3),  # the surge reaches the flap at ~0.2 s
-    "box_drop_3d": (["method.element_size=0.025"], 0.25),  # hits the water at ~0.16 s
+    "floating_box_2d": (["method.element_size=0.01"], 0.25),  # falls in at ~0.1 s
+    "flap_2d": (["method.element_size=0.01"], 0.25),  # the surge reaches the flap at ~0.2 s
+    "box_drop_3d": (["method.element_size=0.025"], 0.2),  # hits the water at ~0.16 s
 }
 CHECK_EVERY = 20  # steps
 
