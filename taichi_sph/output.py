@@ -322,7 +322,7 @@ class RunRecorder:
         for w in self.walls:
             row += [fmt(f) for f in forces[w]] + [fmt(x) for x in torques[w]] + [str(contacts[w])]
             row += [fmt(heat[w]), fmt(shear[w]["shear"]), fmt(shear[w]["u_tau"]), fmt(shear[w]["y_plus"])]
-            if self._bodies and self._bodies.columns(w):
+            if self._bodies and w in self._bodies.by_name:
                 row += [fmt(x) for x in self._bodies.values(w)]
         self._walls.write_row(row)
 

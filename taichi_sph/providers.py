@@ -11,7 +11,7 @@ bit for bit and reads out as it did.
 - ``stepper``: max|v| [m/s] and max|a| [m/s^2] of the last step, the largest |v| since the
   start (summary's Mach number), the last step's dt_out and half step [s] (load maps);
 - ``walls``: per wall the pose last sent to the device (rotation, translation, velocity
-  field, torque reference point: a free body's momentum will join them), the loads of the
+  field, torque reference point; a free body's state is in ``bodies``), the loads of the
   last step, the largest wall-shear rate [1/s] and each element's y+;
 - ``bodies`` (only with free bodies): each body's centre of mass, velocity, rotation,
   angular velocity and momentum, the loads of the last evaluation (the next half kick's),

@@ -210,7 +210,7 @@ class Simulation:
         self._check_alive()
         dt = self._kernel_step(0.0)
         if self.bodies:
-            self.bodies.update_loads(self.time)
+            self.bodies.update_loads()
         self._dt = self._accept_dt(dt)
         return self._dt
 
@@ -226,6 +226,10 @@ class Simulation:
             n_bad = int(self.stepper.n_bad[None])
             raise SimulationError(f"non-finite velocity, acceleration or density in {n_bad} element(s) "
                                   f"at t = {self.time:.6g} s (step {self.steps})")
+        return self._limited(dt)
+
+    def _limited(self, dt: float) -> float:
+        """The step to take: the fixed one, or dt within the free bodies' rotation limit."""
         m = self.config.method
         if m.fixed_time_step is not None:
             return m.fixed_time_step
@@ -239,9 +243,8 @@ class Simulation:
     def step(self, max_dt: float | None = None) -> float:
         """Advance one step (see :mod:`taichi_sph.integrator`); return the step taken [s]."""
         self._check_alive()
-        if self.bodies:
-            self.bodies.release_due(self.time)  # a body set free now limits this step already
-            self._dt = self._accept_dt(self._dt)
+        if self.bodies and self.bodies.release_due(self.time):
+            self._dt = self._limited(self._dt)  # a body set free now limits this step already
         dt = self._dt if max_dt is None else min(self._dt, max_dt)
         if self.bodies:
             self.bodies.predict(self.time, dt)  # half kick and drift: the pose this step sees

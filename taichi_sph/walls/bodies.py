@@ -9,20 +9,21 @@ docs/bodies.md has the equations.  World frame, SI, 2D per m depth (rotation abo
 with the torques about the centre of mass c.  The integration follows the fluid's
 kick-drift-kick (:mod:`taichi_sph.integrator`): ``predict`` kicks V and L by half a step
 with the loads of the last evaluation and drifts c and R (a unit quaternion turned by
-exp(Omega dt / 2)); the fluid step then sees the new pose and the wall velocity
+exp(Omega dt), Omega taken at the pose turned by half the step); the fluid step then sees
+the new pose and the wall velocity
 V + Omega x (x - c); ``correct`` reads the new loads and kicks the second half.  Integrating
 the angular momentum L (not Omega) keeps it exactly when no torque acts.
 
 Constraints: locked degrees of freedom (world axes) have their velocity components set to
 zero after each kick (locked rotations: Omega solved in the free axes); a hinge keeps only
 the rotation about its axis through its point (Omega = w n, V = Omega x (c - p), w kicked by
-the torque about the pivot over the inertia about the axis).  Their reaction is what the
-kick removed: ``reaction_force`` = m (V - V_unconstrained) / h, ``reaction_torque`` the same
-for L.
+the torque about the pivot over the inertia about the axis).  Their reaction over a step is
+the momentum change less the applied impulse (``reaction_force``, ``reaction_torque``).
 
 Contact with the other walls: spring-dashpots at surface points s0/2 apart (in the body's
-frame), against the other walls' distance fields as the fluid elements see them, with
-Coulomb friction; the reactions go to those walls (:attr:`BodySet.wall_force`).
+frame), against the other walls' distances (:meth:`.build.Wall.own_frame_distance`: exact
+for primitives, the voxel grid for meshes), with Coulomb friction; the reactions go to
+those walls (:attr:`BodySet.wall_force`), and move them when they are free bodies.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from ..errors import BodyLeftDomain
 from ..integrator import CONTACT_DENSITY_MARGIN, CONTACT_STEP_FACTOR
 from .contact import stiffness
 from .mass_properties import body_properties
+from .motion import _J2, _rot2, _rot3, _skew3
 
 MAX_ROTATION_PER_STEP = 0.01  # [rad] a body turns at most this much in one step
 POINT_SPACING_FACTOR = 0.5  # contact points s0/2 apart on the body's surface
@@ -46,10 +48,6 @@ NORMAL_STEP_FACTOR = 0.25  # central differences of the distance over 0.25 voxel
 # below this density ratio rho_b / rho_f the explicit coupling went unstable in the rising-box
 # measurement (docs/bodies.md, "Light bodies": stable at 0.005, blew up at 0.003): warned about
 LIGHT_BODY_RATIO = 0.005
-
-
-def _skew(w):
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 def _quat_mul(a, b):
@@ -73,9 +71,11 @@ def _quat_matrix(q):
                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
-def _cross2(r, f):
-    """z of r x f for 2D vectors."""
-    return r[0] * f[1] - r[1] * f[0]
+def _moment(r, f):
+    """Sum of r x f over rows (N, D) as a 3-vector (2D: z only)."""
+    if r.shape[1] == 2:
+        return np.array([0.0, 0.0, float(np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]))])
+    return np.cross(r, f).sum(axis=0)
 
 
 def surface_points(points, cells, spacing: float):
@@ -123,6 +123,14 @@ class RigidBody:
         self.constrained = bool(self.hinge is not None or self.lock_lin.any() or self.lock_rot.any())
         self.points0, self.point_area = surface_points(*outline, POINT_SPACING_FACTOR * element_size)
         self.radius = float(np.linalg.norm(self.points0 - self.c0, axis=1).max())  # [m] about c0
+        i_min = float(self.inertia0) if dim == 2 else float(np.linalg.eigvalsh(self.inertia0)[0])
+        # [1/kg] an upper bound on 1/m_eff of a surface point pushed along any direction
+        self.inverse_contact_mass = 1.0 / self.mass + self.radius ** 2 / i_min
+        sp = spec.spring
+        if sp is not None:  # the body point the spring holds (geometry as written), its rest length
+            self._attachment0 = self.c0 if sp["attachment"] is None else np.asarray(sp["attachment"], float)
+            self.rest_length = (sp["rest_length"] if sp["rest_length"] is not None  # default: its length at t = 0
+                                else float(np.linalg.norm(self._attachment0 - sp["anchor"])))
         self.reset()
 
     # --- state ----------------------------------------------------------------------
@@ -183,8 +191,7 @@ class RigidBody:
     def rotation(self) -> np.ndarray:
         """R (D, D): x_world = R (x_0 - c0) + c."""
         if self.dim == 2:
-            ca, sa = math.cos(self.angle), math.sin(self.angle)
-            return np.array([[ca, -sa], [sa, ca]])
+            return _rot2(self.angle)
         return _quat_matrix(self.q)
 
     def _inertia_world(self) -> np.ndarray:
@@ -197,10 +204,7 @@ class RigidBody:
         """(rot, trans, lin, spin, ref) in the conventions of :mod:`.motion`."""
         rot = self.rotation
         trans = self.c - rot @ self.c0
-        if self.dim == 2:
-            spin = self.omega[2] * np.array([[0.0, -1.0], [1.0, 0.0]])
-        else:
-            spin = _skew(self.omega)
+        spin = self.omega[2] * _J2 if self.dim == 2 else _skew3(self.omega)
         return rot, trans, self.v - spin @ self.c, spin, self.c.copy()
 
     def world_points(self):
@@ -211,12 +215,6 @@ class RigidBody:
         if self.dim == 2:
             return self.v + self.omega[2] * np.stack([-r[:, 1], r[:, 0]], axis=1)
         return self.v + np.cross(self.omega, r)
-
-    def inverse_contact_mass(self) -> float:
-        """[1/kg] An upper bound on 1/m_eff of a surface point pushed along any direction:
-        1/m + r^2 / I_min (r the body's radius, I_min its smallest principal moment)."""
-        i_min = float(self.inertia0) if self.dim == 2 else float(np.linalg.eigvalsh(self.inertia0)[0])
-        return 1.0 / self.mass + self.radius ** 2 / i_min
 
     def kinetic_energy(self) -> float:
         rot = 0.5 * self.omega[2] ** 2 * float(self.inertia0) if self.dim == 2 else \
@@ -241,17 +239,11 @@ class RigidBody:
 
     def kick(self, h: float) -> None:
         """Half a kick of V and L by the loads of the last evaluation, then the constraints."""
-        v_free = self.v + h * self.force / self.mass
-        if self.dim == 2:
-            L_free = self.L.copy()
-            L_free[2] = float(self.inertia0) * self.omega[2] + h * self.torque[2]
-        else:
-            L_free = self.L + h * self.torque
-        self.v = v_free.copy()
+        self.v = self.v + h * self.force / self.mass
         if self.hinge is not None:
             self._kick_hinge(h)
         else:
-            self.L = L_free.copy()
+            self.L = self.L + h * self.torque  # 2D: the torque's x and y are zero
             self.omega = self._omega_of(self.L)
             self.v[self.lock_lin] = 0.0
         if self.constrained:
@@ -290,7 +282,7 @@ class RigidBody:
         """c and R over dt with the velocities after the first half kick."""
         if self.hinge is not None:
             n, r, _ = self._hinge_terms()
-            turn = _quat_matrix(_quat_of_rotvec(self.omega * dt))
+            turn = _rot3(self.omega * dt)
             self.c = self.hinge["point"] + (turn @ r)[: self.dim]
             self.v = np.cross(self.omega, turn @ r)[: self.dim]  # a rigid turn about the pivot
         else:
@@ -319,8 +311,7 @@ class RigidBody:
         sp = self.spec.spring
         if sp is None:
             return np.zeros(self.dim), np.zeros(3)
-        a0 = self.c0 if sp["attachment"] is None else sp["attachment"]
-        a = self.rotation @ (a0 - self.c0) + self.c
+        a = self.rotation @ (self._attachment0 - self.c0) + self.c
         d = a - sp["anchor"]
         length = float(np.linalg.norm(d))
         rest = self.rest_length
@@ -329,17 +320,7 @@ class RigidBody:
         e = d / length
         va = self.point_velocities(a[None])[0]
         f = -(sp["stiffness"] * (length - rest) + sp["damping"] * float(va @ e)) * e
-        r = a - self.c
-        t = np.array([0.0, 0.0, _cross2(r, f)]) if self.dim == 2 else np.cross(r, f)
-        return f, t
-
-    @property
-    def rest_length(self) -> float:
-        sp = self.spec.spring
-        if sp["rest_length"] is not None:
-            return sp["rest_length"]
-        a0 = self.c0 if sp["attachment"] is None else sp["attachment"]
-        return float(np.linalg.norm(a0 - sp["anchor"]))  # at t = 0 the body is where the file puts it
+        return f, _moment((a - self.c)[None], f[None])
 
 
 class BodySet:
@@ -356,6 +337,7 @@ class BodySet:
         self.bodies = [RigidBody(k, wg, wg.config.motion, self.dim, consts.element_size, outlines[wg.name])
                        for k, wg in enumerate(walls.geometry) if getattr(wg.config.motion, "type", None) == "free"]
         self.by_index = {b.index: b for b in self.bodies}
+        self.by_name = {b.name: b for b in self.bodies}
         n = len(walls.geometry)
         self.wall_force = np.zeros((n, self.dim))  # contact loads of free bodies on each wall [N] (2D: N/m)
         self.wall_torque = np.zeros((n, 3))       # ... about each wall's reference point [N m]
@@ -374,9 +356,9 @@ class BodySet:
         self.contacts[:] = 0
         self._dt = 0.0
 
-    def release_due(self, t: float) -> None:
+    def release_due(self, t: float) -> bool:
         """Release the bodies whose start time has come (before the step's size is chosen, so
-        that their initial rotation limits it)."""
+        that their initial rotation limits it); whether any was."""
         released = False
         for b in self.bodies:
             if not b.released and t >= b.spec.start_time:
@@ -384,12 +366,13 @@ class BodySet:
                 released = True
         if released:
             self._limit = self._step_limit()
+        return released
 
     # --- the step, around the fluid's kernel ------------------------------------------
     def predict(self, t: float, dt: float) -> None:
-        """First half kick and drift of every released body over [t, t + dt]."""
+        """First half kick and drift over [t, t + dt] of every body released (by
+        :meth:`release_due`, which the caller runs before it chooses dt)."""
         self._dt = dt
-        self.release_due(t)
         for b in self.bodies:
             b.begin_step()
             if b.released:
@@ -398,19 +381,17 @@ class BodySet:
 
     def correct(self, t: float, dt: float) -> None:
         """The loads at the end of the step (time t) and the second half kick."""
-        self.update_loads(t)
+        self.update_loads()
         for b in self.bodies:
             if b.released:
                 b.kick(0.5 * dt)
             b.end_step(dt)
         self._check_domain(t)
 
-    def update_loads(self, t: float) -> None:
+    def update_loads(self) -> None:
         """Each body's loads at the current poses: fluid (the wall loads of the kernel's last
         evaluation), contact with the other walls, spring, gravity."""
-        inter = self.host.interaction
-        force = inter.loads.force.to_numpy().astype(float)
-        torque = inter.loads.torque.to_numpy().astype(float)
+        force, torque = self.host.fluid_loads()
         self.wall_force[:] = 0.0
         self.wall_torque[:] = 0.0
         self.contacts[:] = 0
@@ -469,22 +450,17 @@ class BodySet:
             slip = np.linalg.norm(v_t, axis=1)
             # regularised Coulomb: linear in the slip below a speed that the whole friction force
             # would not reverse within a step (explicit friction at rest would flip sign each step)
-            inv_mass = body.inverse_contact_mass() + (0.0 if other is None else other.inverse_contact_mass())
+            inv_mass = body.inverse_contact_mass + (0.0 if other is None else other.inverse_contact_mass)
             v_reg = max(FRICTION_SPEED, FRICTION_STEP_FACTOR * body.spec.friction * float(f_n.sum()) * self._dt
                         * inv_mass)
             f = f_n[:, None] * n - (body.spec.friction * f_n / np.maximum(slip, v_reg))[:, None] * v_t
             ftot = f.sum(axis=0)
             self.wall_force[body.index] += ftot
-            self.wall_torque[body.index] += self._moment(xt - body.c, f)
+            self.wall_torque[body.index] += _moment(xt - body.c, f)
             self.wall_force[k] -= ftot
-            self.wall_torque[k] -= self._moment(xt - ref_all[k], f)
+            self.wall_torque[k] -= _moment(xt - ref_all[k], f)
             self.contacts[k] += touch.size
             self.contacts[body.index] += touch.size
-
-    def _moment(self, r, f):
-        if self.dim == 2:
-            return np.array([0.0, 0.0, float(np.sum(r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]))])
-        return np.cross(r, f).sum(axis=0)
 
     @staticmethod
     def _normals(wg, x0):
@@ -506,19 +482,21 @@ class BodySet:
         (all of them at once: an upper bound on what touches)."""
         best = math.inf
         cs = self.consts
+
+        def over_surface(b, factor, density):  # springs of (2-50) on the whole surface [N/m]
+            faces = b.point_area.sum() / cs.element_size ** (self.dim - 1)
+            return stiffness(factor, density, sound_speed, cs.element_size, self.dim) * faces
+
         for b in self.bodies:
             wc = self.host.config.walls[b.index]
-            k_fluid = (stiffness(wc.stiffness_factor, CONTACT_DENSITY_MARGIN * cs.rho0, sound_speed, cs.element_size,
-                                 self.dim) * b.point_area.sum() / cs.element_size ** (self.dim - 1))
+            k_fluid = over_surface(b, wc.stiffness_factor, CONTACT_DENSITY_MARGIN * cs.rho0)
             best = min(best, CONTACT_STEP_FACTOR / (math.sqrt(k_fluid / b.mass) * (1.0 + wc.damping_factor)))
             fk = max((w.stiffness_factor for k, w in enumerate(self.host.config.walls) if k != b.index),
                      default=0.0)
             if fk == 0.0:
                 continue
-            k_all = (b.spec.contact_stiffness_factor * stiffness(fk, cs.rho0, sound_speed, cs.element_size, self.dim)
-                     * b.point_area.sum() / cs.element_size ** (self.dim - 1))
-            omega = math.sqrt(k_all / b.mass) * (1.0 + b.spec.contact_damping_factor)
-            best = min(best, CONTACT_STEP_FACTOR / omega)
+            k_all = b.spec.contact_stiffness_factor * over_surface(b, fk, cs.rho0)
+            best = min(best, CONTACT_STEP_FACTOR / (math.sqrt(k_all / b.mass) * (1.0 + b.spec.contact_damping_factor)))
         return best
 
     def warnings(self, source: str, fluid_limit: float) -> list[str]:
@@ -569,7 +547,7 @@ class BodySet:
     # --- read-out, checkpoints ----------------------------------------------------------
     def columns(self, name: str) -> list[str]:
         """The walls.csv columns of a free body (empty for other walls)."""
-        b = next((b for b in self.bodies if b.name == name), None)
+        b = self.by_name.get(name)
         if b is None:
             return []
         ax = "xyz"[: self.dim]
@@ -580,7 +558,7 @@ class BodySet:
         return cols
 
     def values(self, name: str) -> list[float]:
-        b = next(b for b in self.bodies if b.name == name)
+        b = self.by_name[name]
         out = list(b.c) + list(b.v) + list(b.omega)
         out += [math.degrees(b.angle)] if self.dim == 2 else list(b.q)
         if b.constrained:

@@ -110,29 +110,35 @@ class WallHost:
             return None
         return getattr(self.interaction.loads, member).to_numpy()
 
+    def fluid_loads(self):
+        """(force (W, D) [N], torque (W, 3) [N m]) of the fluid on each wall in the last step,
+        float64 (zeros without surfaces)."""
+        f, t = self._loads("force"), self._loads("torque")
+        n = len(self.names)
+        return (np.zeros((n, self.dim)) if f is None else f.astype(float),
+                np.zeros((n, 3)) if t is None else t.astype(float))
+
+    def _with_bodies(self, fluid, member: str) -> dict:
+        """{wall name: fluid's load + the free bodies' contact load `member` of BodySet}."""
+        extra = getattr(self.bodies, member) if self.bodies else np.zeros_like(fluid)
+        return {name: fluid[k] + extra[k] for k, name in enumerate(self.names)}
+
     def forces(self) -> dict:
         """{wall name: force on the wall [N] (2D: N per m depth)}: from the fluid, and from the
         free bodies that touch it (a free body's own: the other walls' contact on it)."""
-        f = self._loads("force")
-        extra = self.bodies.wall_force if self.bodies else None
-        return {name: ((f[k].astype(float) if f is not None else np.zeros(self.dim))
-                       + (extra[k] if extra is not None else 0.0)) for k, name in enumerate(self.names)}
+        return self._with_bodies(self.fluid_loads()[0], "wall_force")
 
     def torques(self) -> dict:
         """{wall name: torque [N m] (2D: N m per m, about z) about the wall's reference point},
         with the free bodies' contacts as in :meth:`forces`."""
-        t = self._loads("torque")
-        extra = self.bodies.wall_torque if self.bodies else None
-        return {name: ((t[k].astype(float) if t is not None else np.zeros(3))
-                       + (extra[k] if extra is not None else 0.0)) for k, name in enumerate(self.names)}
+        return self._with_bodies(self.fluid_loads()[1], "wall_torque")
 
     def contacts(self) -> dict:
         """{wall name: elements within the normal spring's reach h_n, plus the surface points of
         free bodies touching it}."""
         c = self._loads("contacts")
-        extra = self.bodies.contacts if self.bodies else None
-        return {name: (int(c[k]) if c is not None else 0) + (int(extra[k]) if extra is not None else 0)
-                for k, name in enumerate(self.names)}
+        counts = self._with_bodies(np.zeros(len(self.names)) if c is None else c.astype(float), "contacts")
+        return {name: int(v) for name, v in counts.items()}
 
     def heat(self, thermal: bool) -> dict:
         """{wall name: heat rate into the fluid [W] (2D: W per m depth)}; 0 without the thermal model."""
