@@ -2,7 +2,7 @@
 state's bytes after a fixed number of steps, for the test that the switch off reproduces the
 source model bit for bit (tests/test_pressure_correction.py).
 
-    python tests/model_fingerprint.py > tests/data/correction_off_fingerprints.json
+    python tests/model_fingerprint.py
 
 regenerates the reference (only when the source model itself is meant to change)."""
 
@@ -15,6 +15,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 STEPS = 40
+REFERENCE = ROOT / "tests" / "data" / "correction_off_fingerprints.json"
 # (case, overrides): walls of every kind the correction touches (box faces, a mesh, a moving
 # wall, a free body, a no-slip turbulent wall, heated walls)
 CASES = {
@@ -44,4 +45,4 @@ def fingerprint(case: str, overrides: list[str]) -> dict:
 
 if __name__ == "__main__":
     names = sys.argv[1:] or list(CASES)
-    print(json.dumps({n: fingerprint(*CASES[n]) for n in names}, indent=1))
+    REFERENCE.write_text(json.dumps({n: fingerprint(*CASES[n]) for n in names}, indent=1) + "\n")
