@@ -25,6 +25,7 @@ from .walls.bodies import BodySet
 from .walls.build import voxelise_walls
 from .walls.cutting import ThinWalls
 from .walls.field import WallSet
+from .walls.kernel_volume import fill_kernel_volume
 from .walls.host import WallHost
 from .walls.interaction import WallInteraction
 from .walls.snapshot import ContactSnapshot
@@ -85,8 +86,13 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
 
     surfaces = [(sf, k) for k, wg in enumerate(geometry) for sf in wg.surfaces]
     motions = [w.motion for w in cfg.walls]
-    wall_set = WallSet(dim, [sf.grid for sf, _ in surfaces], [sf.side for sf, _ in surfaces],
-                       [k for _, k in surfaces], len(cfg.walls), real, moving=any(m is not None for m in motions))
+    grids, sides, owners = [sf.grid for sf, _ in surfaces], [sf.side for sf, _ in surfaces], [k for _, k in surfaces]
+    corrected = bool(cfg.method.wall_pressure_correction)
+    wall_set = WallSet(dim, grids, sides, owners, len(cfg.walls), real, moving=any(m is not None for m in motions),
+                       kernel_volume=corrected)
+    if corrected and wall_set.n_surfaces:
+        for k, seconds in zip(owners, fill_kernel_volume(wall_set, [sf for sf, _ in surfaces], owners, kernel, dim)):
+            geometry[k].build_seconds += seconds
     interaction = None
     snapshot = None
     if wall_set.n_surfaces:

@@ -30,8 +30,11 @@ class WeaklyCompressibleScheme:
         self.thin_walls = thin_walls
         self.walls = walls
         self.has_walls = walls is not None
+        # the near-wall pressure correction renormalises the pressure part of the pair sum
+        self.renormalised = self.has_walls and walls.completed
         self.Pair = pair_type(consts.dim)
-        self.Rates = ti.types.struct(a=ti.types.vector(consts.dim, float), q=float)
+        vec = ti.types.vector(consts.dim, float)
+        self.Rates = ti.types.struct(a=vec, q=float, **({"ap": vec} if self.renormalised else {}))
         self.terms_for(consts, params, state, real)
 
     def terms_for(self, consts, params, state, real):
@@ -85,6 +88,8 @@ class WeaklyCompressibleScheme:
             self.walls.clear_loads()
         for i in range(st.n_active[None]):
             acc = self.Rates(a=ti.Vector.zero(float, self.consts.dim), q=0.0)
+            if ti.static(self.renormalised):
+                acc.ap = ti.Vector.zero(float, self.consts.dim)
             self.grid.for_each_neighbor(i, st.x[i], st.x, self._force_pair, acc)
             a = acc.a
             heat = 0.0
@@ -92,6 +97,8 @@ class WeaklyCompressibleScheme:
                 w = self.walls.force_on(i)
                 a += w.force / self.consts.mass
                 heat = w.heat
+                if ti.static(self.renormalised):
+                    a += acc.ap + self.walls.renormalise(i, w, acc.ap)
             for t in ti.static(self.body_terms):
                 a += t.element(i)
             st.a[i] = a
@@ -105,10 +112,17 @@ class WeaklyCompressibleScheme:
             st = self.state
             pr = self.Pair(xij=xij, r2=r2, inv=1.0 / (r2 + self.consts.eta2), f=self.kernel.grad_factor(ti.sqrt(r2)),
                            vij=st.v[i] - st.v[j], rho_i=st.rho[i], rho_j=st.rho[j])
-            a = self.momentum_terms[0].pair(i, j, pr)
-            for t in ti.static(self.momentum_terms[1:]):
-                a += t.pair(i, j, pr)
-            acc.a += a
+            if ti.static(self.renormalised):  # the pressure part apart
+                acc.ap += self.momentum_terms[0].pair(i, j, pr)
+                a = ti.Vector.zero(float, self.consts.dim)
+                for t in ti.static(self.momentum_terms[1:]):
+                    a += t.pair(i, j, pr)
+                acc.a += a
+            else:
+                a = self.momentum_terms[0].pair(i, j, pr)
+                for t in ti.static(self.momentum_terms[1:]):
+                    a += t.pair(i, j, pr)
+                acc.a += a
             if ti.static(len(self.heat_terms) > 0):
                 q = 0.0
                 for t in ti.static(self.heat_terms):

@@ -6,8 +6,11 @@ Treating the wall as a plane, those missing neighbours weigh ``W_plane(d) = int_
 if they were mirrors of the element:
 
 - pressure (``method.wall_pressure_correction``): mirrors at p_j = p_i push with
-  ``2 p_i m / rho_i W_plane(d) n`` beyond the spring's reach h_n (ramped in over
-  ``CORRECTION_RAMP`` s0 so the wall force stays continuous)
+  ``2 p_i m / rho_i P(x)`` beyond the spring's reach h_n (ramped in over
+  ``CORRECTION_RAMP`` s0 so the wall force stays continuous), P the cut-off kernel field
+  of the surface (:mod:`.kernel_volume`: corners, edges, curved and concave walls), for an
+  open surface the plane's ``W_plane(d) n``; and the pressure gradient the pair sum
+  carries, short of the cut-off part B of its first moment, is renormalised by (I - B)^-1
 - viscosity (``method.wall_diffusion_correction``, on no-slip laminar walls beyond h_t):
   mirrors moving at v_w - (d_g/d)(v_i - v_w): ``-2 mu m / rho_i W_plane(d) / d v_t``
 - conduction (same switch, heated walls that are not turbulent, beyond h_t): mirrors at
@@ -28,6 +31,7 @@ class NearWallCorrections:
     def __init__(self, consts, params, state, kernel, real, pressure: bool, diffusion: bool):
         """pressure / diffusion: which corrections are compiled in."""
         self.mass = consts.mass
+        self.dim = consts.dim
         self.s0 = consts.element_size
         self.radius = kernel.radius
         self.fluid = params.fluid
@@ -38,6 +42,13 @@ class NearWallCorrections:
         if self.pressure or self.diffusion:
             table = kernel.plane_integral(np.linspace(0.0, kernel.radius, PLANE_TABLE_SIZE + 1))
             self.plane_w.from_numpy(table.astype(self.plane_w.to_numpy().dtype))
+        # the cut-off moment of a plane, normal and tangential parts B_nn(d), B_tt(d) [-]
+        self.plane_b = ti.Vector.field(2, real, PLANE_TABLE_SIZE + 1)
+        if self.pressure:
+            from .kernel_volume import plane_tables
+
+            _, b_nn, b_tt = plane_tables(kernel, self.dim, np.linspace(0.0, kernel.radius, PLANE_TABLE_SIZE + 1))
+            self.plane_b.from_numpy(np.stack([b_nn, b_tt], 1).astype(self.plane_w.to_numpy().dtype))
 
     @ti.func
     def plane_kernel_integral(self, d):
@@ -51,11 +62,38 @@ class NearWallCorrections:
         return val
 
     @ti.func
-    def pressure_push(self, i, d, n, h_n):
-        """Force [N] of the cut-off neighbours' pressure on element i at distance d (> h_n)."""
-        ramp = ti.min((d - h_n) / (CORRECTION_RAMP * self.s0), 1.0)
+    def plane_moment(self, d, n):
+        """The cut-off moment B [-] of a plane at distance d with normal n (0 beyond R)."""
+        u = ti.max(d, 0.0) / self.radius * PLANE_TABLE_SIZE
+        b = ti.Vector([0.0, 0.0])
+        if u < PLANE_TABLE_SIZE:
+            k = ti.cast(ti.floor(u), ti.i32)
+            t = u - k
+            b = (1.0 - t) * self.plane_b[k] + t * self.plane_b[k + 1]
+        nn = n.outer_product(n)
+        return b[0] * nn + b[1] * (ti.Matrix.identity(float, self.dim) - nn)
+
+    @ti.func
+    def pressure_completion(self, i, walls, surface, d, n, h_n):
+        """(push [N], ramp [-], moment B [-]) of the neighbours a wall surface cuts off element
+        i at distance d: their pull ``2 p m / rho P`` had they the element's pressure, the
+        share of it the wall force applies (0 inside the spring's reach h_n, which carries
+        the element there, 1 from CORRECTION_RAMP s0 beyond), and the part B of the
+        pressure gradient's first moment they would carry (renormalised in
+        :meth:`WallInteraction.renormalise`).  An open surface has the plane's push and no
+        moment."""
+        ramp = ti.min(ti.max((d - h_n) / (CORRECTION_RAMP * self.s0), 0.0), 1.0)
         st = self.state
-        return (ramp * 2.0 * ti.max(st.p[i], 0.0) * self.mass / st.rho[i] * self.plane_kernel_integral(d)) * n
+        cut = self.plane_kernel_integral(d) * n
+        moment = ti.Matrix.zero(float, self.dim, self.dim)
+        if walls.side[surface] != 0:
+            # the plane's at the element's distance and normal, and the field's difference
+            # from it (zero on a flat wall away from its edges)
+            dp, db = walls.kernel_volume_at(surface, st.x[i])
+            cut += dp
+            moment = self.plane_moment(d, n) + db
+        push = (2.0 * ti.max(st.p[i], 0.0) * self.mass / st.rho[i]) * cut
+        return push, ramp, moment
 
     @ti.func
     def viscous_mirror(self, i, d, n, v_rel):

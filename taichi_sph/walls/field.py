@@ -25,9 +25,10 @@ MIN_OFFSET = 1e-9  # [m] an element this close to the surface has no defined nor
 @ti.data_oriented
 class WallSet:
     def __init__(self, dim: int, grids: list, sides: list[str], owners: list[int], n_walls: int, real,
-                 moving: bool = False):
+                 moving: bool = False, kernel_volume: bool = False):
         """One entry per contact surface: its grid, fluid side and owning wall.
-        `moving`: some wall moves (compiles the pose transform into the sampling)."""
+        `moving`: some wall moves (compiles the pose transform into the sampling);
+        `kernel_volume`: hold the cut-off kernel field P per node (:mod:`.kernel_volume`)."""
         self.dim = dim
         self.moving = bool(moving)
         self.n_surfaces = len(grids)
@@ -39,6 +40,10 @@ class WallSet:
         self.total_bricks = total_bricks
         self.phi = ti.field(real, total)
         self.offset = ti.Vector.field(dim, real, total)
+        self.kernel_volume = bool(kernel_volume)
+        kv_nodes = total if self.kernel_volume else 1
+        self.push = ti.Vector.field(dim, real, kv_nodes)  # P [1/m], wall frame
+        self.moment = ti.Matrix.field(dim, dim, real, kv_nodes)  # B [-], wall frame
         self.slot = ti.field(ti.i32, total_bricks)
         self.origin = ti.Vector.field(dim, real, nw)
         self.inv_voxel = ti.field(real, nw)
@@ -72,7 +77,8 @@ class WallSet:
             self.owner.from_numpy(np.array(owners, np.int32))
 
     def bytes(self, real_bytes: int) -> int:
-        return self.total_nodes * real_bytes * (1 + self.dim) + 4 * self.total_bricks
+        per_node = 1 + self.dim + (self.dim + self.dim ** 2 if self.kernel_volume else 0)
+        return self.total_nodes * real_bytes * per_node + 4 * self.total_bricks
 
     def set_poses(self, rot: np.ndarray, trans: np.ndarray, lin: np.ndarray, spin: np.ndarray) -> None:
         """All walls' poses and velocity fields at once: arrays (n_walls, D, D) / (n_walls, D)."""
@@ -91,18 +97,30 @@ class WallSet:
         return v
 
     @ti.func
-    def node(self, w, idx):
-        """Storage index of node idx of surface w, or -1 when its brick is not stored."""
+    def brick_slot(self, w, idx):
+        """Slot of the brick holding node idx of surface w: its stored index, or ABSENT_*."""
         bl = 0
-        ll = 0
         for a in ti.static(range(self.dim)):
             ax = ti.static(self.dim - 1 - a)
             bl = bl * self.bricks[w][ax] + idx[ax] // BRICK
+        return self.slot[self.first_brick[w] + bl]
+
+    @ti.func
+    def storage_index(self, w, s, idx):
+        """Storage index of node idx of surface w in its stored brick s."""
+        ll = 0
+        for a in ti.static(range(self.dim)):
+            ax = ti.static(self.dim - 1 - a)
             ll = ll * BRICK + idx[ax] % BRICK
-        s = self.slot[self.first_brick[w] + bl]
+        return self.first[w] + s * ti.static(BRICK ** self.dim) + ll
+
+    @ti.func
+    def node(self, w, idx):
+        """Storage index of node idx of surface w, or -1 when its brick is not stored."""
+        s = self.brick_slot(w, idx)
         k = -1
         if s >= 0:
-            k = self.first[w] + s * ti.static(BRICK ** self.dim) + ll
+            k = self.storage_index(w, s, idx)
         return k
 
     @ti.func
@@ -163,3 +181,41 @@ class WallSet:
                 if ti.static(self.moving):
                     n = self.rot[self.owner[w]] @ n
         return d, n, hit
+
+    @ti.func
+    def kernel_volume_at(self, w, x):
+        """The cut-off kernel field P [1/m] and moment B [-] of surface w at the world point
+        x (trilinear in the stored nodes; 0 where a cell corner is not stored)."""
+        xl = x
+        if ti.static(self.moving):
+            wall = self.owner[w]
+            xl = self.rot[wall].transpose() @ (x - self.trans[wall])
+        u = (xl - self.origin[w]) * self.inv_voxel[w]
+        ok = 1
+        base = ti.Vector([0] * self.dim)
+        frac = ti.Vector([0.0] * self.dim)
+        for a in ti.static(range(self.dim)):
+            fa = ti.floor(u[a])
+            if not (fa >= 0 and fa < self.nodes[w][a] - 1):
+                ok = 0
+            base[a] = ti.cast(fa, ti.i32)
+            frac[a] = u[a] - fa
+        p = ti.Vector.zero(float, self.dim)
+        b = ti.Matrix.zero(float, self.dim, self.dim)
+        if ok:
+            for c in ti.static(ti.grouped(ti.ndrange(*([2] * self.dim)))):
+                wgt = 1.0
+                for a in ti.static(range(self.dim)):
+                    if ti.static(c[a] == 1):
+                        wgt *= frac[a]
+                    else:
+                        wgt *= 1.0 - frac[a]
+                k = self.node(w, base + c)
+                if k >= 0:
+                    p += wgt * self.push[k]
+                    b += wgt * self.moment[k]
+            if ti.static(self.moving):
+                rot = self.rot[self.owner[w]]
+                p = rot @ p
+                b = rot @ b @ rot.transpose()
+        return p, b

@@ -59,13 +59,19 @@ def load_type(dim: int):
                            heat=float, shear_contacts=float, shear_sum=float, utau_sum=float, yplus_sum=float)
 
 
-def contact_type(dim: int):
+def contact_type(dim: int, completed: bool = False):
     """One element against one surface: the force on the element [N], distance d [m] and
     normal n, hit (inside the stored band), touching (the normal spring acts), sheared
-    (d < h_t on a no-slip wall) with tau_w [Pa], u_tau [m/s], y+ and dF_t/dU / m [1/s]."""
+    (d < h_t on a no-slip wall) with tau_w [Pa], u_tau [m/s], y+ and dF_t/dU / m [1/s];
+    `completed` (the pressure correction): the full push [N] (in force beyond the spring's
+    reach) and the moment B [-]."""
     vec = ti.types.vector(dim, float)
+    extra = {"push": vec, "moment": ti.types.matrix(dim, dim, float)} if completed else {}
     return ti.types.struct(force=vec, d=float, n=vec, hit=ti.i32, touching=ti.i32, sheared=ti.i32,
-                           tau=float, u_tau=float, y_plus=float, rate=float)
+                           tau=float, u_tau=float, y_plus=float, rate=float, **extra)
+
+
+MAX_MOMENT = 0.75  # the renormalisation (I - B)^-1 amplifies the pressure force at most 4 times
 
 
 @ti.data_oriented
@@ -91,8 +97,13 @@ class WallInteraction:
             law.viscous_mirror or (h and law.conduction_mirror) for law, h in zip(laws, heated))
         self.corrections = NearWallCorrections(consts, params, state, kernel, real,
                                                pressure=method.wall_pressure_correction, diffusion=diffusion)
-        self.Contact = contact_type(self.dim)
-        self.Result = ti.types.struct(force=ti.types.vector(self.dim, float), heat=float)
+        self.completed = bool(method.wall_pressure_correction)
+        self.Contact = contact_type(self.dim, self.completed)
+        extra = {}
+        if self.completed:  # the pushes, the moments and the wall of the largest moment
+            extra = {"push": ti.types.vector(self.dim, float), "moment": ti.types.matrix(self.dim, self.dim, float),
+                     "deepest": ti.i32, "depth": float}
+        self.Result = ti.types.struct(force=ti.types.vector(self.dim, float), heat=float, **extra)
         self.loads = load_type(self.dim).field(shape=nw)
         self.ref = ti.Vector.field(self.dim, real, nw)  # torque reference point of each wall [m]
         self.max_rate = ti.field(real, ())  # largest dF_t/dU / m over the contacts [1/s]
@@ -130,6 +141,9 @@ class WallInteraction:
         d, n, hit = self.walls.sample(surface, st.x[i])
         c = self.Contact(force=ti.Vector.zero(float, self.dim), d=d, n=n, hit=hit, touching=0, sheared=0,
                          tau=0.0, u_tau=0.0, y_plus=0.0, rate=0.0)
+        if ti.static(self.completed):
+            c.push = ti.Vector.zero(float, self.dim)
+            c.moment = ti.Matrix.zero(float, self.dim, self.dim)
         reach = prm.hn
         if ti.static(self.no_slip):
             reach = ti.max(reach, prm.ht)
@@ -157,11 +171,13 @@ class WallInteraction:
             if ti.static(self.corrections.diffusion):
                 if prm.viscous_mirror == 1 and d >= prm.ht:
                     c.force += self.corrections.viscous_mirror(i, d, n, v_rel)
-        if ti.static(self.corrections.pressure):
-            # beyond the spring's reach push as the cut-off neighbours would; inside it the
-            # spring already carries the element
-            if hit and d > prm.hn and d < self.kernel.radius:
-                c.force += self.corrections.pressure_push(i, d, n, prm.hn)
+        if ti.static(self.completed):
+            # beyond the spring's reach push as the cut-off neighbours would (inside it the
+            # spring already carries the element), and note the moment they would carry
+            if hit and d > 0.0 and d < self.kernel.radius:
+                push, ramp, c.moment = self.corrections.pressure_completion(i, self.walls, surface, d, n, prm.hn)
+                c.push = push
+                c.force += ramp * push
         return c
 
     @ti.func
@@ -189,6 +205,11 @@ class WallInteraction:
         """Wall force on element i [N] and wall heat into it [W] (a Result struct); adds the
         reactions to the walls' loads and sets the element's y+."""
         out = self.Result(force=ti.Vector.zero(float, self.dim), heat=0.0)
+        if ti.static(self.completed):
+            out.push = ti.Vector.zero(float, self.dim)
+            out.moment = ti.Matrix.zero(float, self.dim, self.dim)
+            out.deepest = -1
+            out.depth = 0.0
         mask = -1
         if ti.static(self.masked):
             mask = self.surface_mask[self.grid.flat(self.grid.cell_coord(self.state.x[i]))]
@@ -199,6 +220,12 @@ class WallInteraction:
                 continue
             w = self.walls.owner[surface]
             c = self.contact(i, surface, self.state.v[i])
+            if ti.static(self.completed):
+                out.push += c.push
+                out.moment += c.moment
+                if c.moment.trace() > out.depth:
+                    out.depth = c.moment.trace()
+                    out.deepest = w
             if c.touching or c.sheared or c.force.norm_sqr() > 0.0:  # atomics only for elements that touch
                 out.force += c.force
                 self.loads[w].force -= c.force
@@ -222,3 +249,29 @@ class WallInteraction:
         if ti.static(self.no_slip):
             self.y_plus[i] = yp
         return out
+
+    @ti.func
+    def renormalise(self, i, out, a_pressure):
+        """The acceleration [m/s^2] to add to element i's so that the gradient part of its
+        pressure force, the pair sum a_pressure plus the full push of the cut-off
+        neighbours, -(I - B) grad p / rho, becomes -grad p / rho: B the cut-off moment summed
+        over the surfaces (its largest eigenvalue held below MAX_MOMENT); the reaction goes
+        to the wall of the largest moment."""
+        extra = ti.Vector.zero(float, self.dim)
+        if out.deepest >= 0:
+            b = out.moment
+            bound = 0.0  # Gershgorin: no eigenvalue above the largest absolute row sum
+            for r in ti.static(range(self.dim)):
+                row = 0.0
+                for c in ti.static(range(self.dim)):
+                    row += ti.abs(b[r, c])
+                bound = ti.max(bound, row)
+            if bound > MAX_MOMENT:
+                b *= MAX_MOMENT / bound
+            total = a_pressure + out.push / self.consts.mass
+            extra = (ti.Matrix.identity(float, self.dim) - b).inverse() @ total - total
+            f = self.consts.mass * extra
+            w = out.deepest
+            self.loads[w].force -= f
+            self.loads[w].torque += self.torque(self.state.x[i] - self.ref[w], -f)
+        return extra
