@@ -99,10 +99,12 @@ SECTIONS = (
         Key("artificial_viscosity", "nonneg_float", 0.0, "-",
             "Monaghan (1992) artificial viscosity alpha; 0.01-0.1 for violent free-surface flows."),
         Key("wall_pressure_correction", "bool", False, "-",
-            "Give elements between the spring range h_n and a kernel radius from a wall the pressure force of "
-            "the neighbours the wall cuts off, 2 max(p_i, 0) (m/rho_i) W_plane(d) n (W integrated over the wall "
-            "plane; reaction on the wall). Removes the near-wall pressure excess of the plain model; not in the "
-            "source model, so off by default."),
+            "Complete the pressure force of elements within a kernel radius of a wall with the neighbours the "
+            "wall cuts off: beyond the spring range h_n their push 2 max(p_i, 0) (m/rho_i) P, P the cut-off "
+            "kernel field ray-cast from the wall's distance field (corners, edges, curved and concave walls), "
+            "and everywhere the pressure gradient renormalised by (I - B)^-1, B the cut-off part of its first "
+            "moment (reactions on the wall; docs/walls.md (C-1)..(C-4)). Removes most of the near-wall pressure "
+            "error of the plain model; not in the source model, so off by default."),
         Key("wall_diffusion_correction", "bool", True, "-",
             "Give elements between h_t and a kernel radius from a wall the viscous force and the heat conduction "
             "of the neighbours the wall cuts off, as mirror elements carrying the wall's values extrapolated "
