@@ -101,10 +101,14 @@ SECTIONS = (
         Key("wall_pressure_correction", "bool", False, "-",
             "Complete the pressure force of elements within a kernel radius of a wall with the neighbours the "
             "wall cuts off: beyond the spring range h_n their push 2 max(p_i, 0) (m/rho_i) P, P the cut-off "
-            "kernel field ray-cast from the wall's distance field (corners, edges, curved and concave walls), "
-            "and everywhere the pressure gradient renormalised by (I - B)^-1, B the cut-off part of its first "
-            "moment (reactions on the wall; docs/walls.md (C-1)..(C-4)). Removes most of the near-wall pressure "
-            "error of the plain model; not in the source model, so off by default."),
+            "kernel field ray-cast from the wall's distance field (corners, edges, curved and concave walls; "
+            "reaction on the wall; docs/walls.md (C-1)..(C-3)). Removes most of the near-wall pressure excess of "
+            "the plain model; not in the source model, so off by default."),
+        Key("wall_moment_correction", "bool", False, "-",
+            "With wall_pressure_correction: also renormalise the pressure gradient along each wall by "
+            "(I - B)^-1, B the cut-off part of its first moment (docs/walls.md (C-4); reaction on the wall). "
+            "Removes most of the near-edge pressure error of a 3D tank; in 2D it leaves the floor layers ~2 % of "
+            "rho g H high and a floating box 3 % deep, so off by default."),
         Key("wall_diffusion_correction", "bool", True, "-",
             "Give elements between h_t and a kernel radius from a wall the viscous force and the heat conduction "
             "of the neighbours the wall cuts off, as mirror elements carrying the wall's values extrapolated "

@@ -38,6 +38,7 @@ ELEMENTS = {  # elements each shipped case seeds (measured; the counts its comme
     "heated_channel_2d": 100,  # 10 across x 10 along x
     "heated_plate_2d": 200,  # 20 across the gap x 10 along x
     "hydrostatic_tank_2d": 2500,  # 50 x 50
+    "hydrostatic_tank_3d": 2160,  # 12 x 12 x 15
     "poiseuille_2d": 200,  # 20 across the gap x 10 along x
     "rotating_paddle_2d": 4880,  # 100 x 50 minus the paddle
     "sloshing_2d": 3000,  # 100 x 30

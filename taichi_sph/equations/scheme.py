@@ -31,7 +31,7 @@ class WeaklyCompressibleScheme:
         self.walls = walls
         self.has_walls = walls is not None
         # the near-wall pressure correction renormalises the pressure part of the pair sum
-        self.renormalised = self.has_walls and walls.completed
+        self.renormalised = self.has_walls and walls.renormalised
         self.Pair = pair_type(consts.dim)
         vec = ti.types.vector(consts.dim, float)
         self.Rates = ti.types.struct(a=vec, q=float, **({"ap": vec} if self.renormalised else {}))

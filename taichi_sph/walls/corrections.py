@@ -76,9 +76,10 @@ class NearWallCorrections:
     @ti.func
     def pressure_completion(self, i, walls, surface, d, n, h_n):
         """(push [N], ramp [-], moment B [-]) of the neighbours a wall surface cuts off element
-        i at distance d: their pull ``2 p m / rho P`` had they the element's pressure, the
-        share of it the wall force applies (0 inside the spring's reach h_n, which carries
-        the element there, 1 from CORRECTION_RAMP s0 beyond), and the part B of the
+        i at distance d: their pull ``2 p m / rho P`` had they the element's pressure (the
+        wall force applies it only under compression), the share of it the wall force
+        applies (0 inside the spring's reach h_n, which carries the element there, 1 from
+        CORRECTION_RAMP s0 beyond), and the part B of the
         pressure gradient's first moment they would carry (renormalised in
         :meth:`WallInteraction.renormalise`).  An open surface has the plane's push and no
         moment."""
@@ -91,8 +92,12 @@ class NearWallCorrections:
             # from it (zero on a flat wall away from its edges)
             dp, db = walls.kernel_volume_at(surface, st.x[i])
             cut += dp
-            moment = self.plane_moment(d, n) + db
-        push = (2.0 * ti.max(st.p[i], 0.0) * self.mass / st.rho[i]) * cut
+            # only the moment along the surface: across it the lattice's own moment differs
+            # from the continuum's (measured: renormalising it too puts the 2D floor layers
+            # 2.4 % of rho g H above hydrostatic)
+            along = ti.Matrix.identity(float, self.dim) - n.outer_product(n)
+            moment = along @ (self.plane_moment(d, n) + db) @ along
+        push = (2.0 * st.p[i] * self.mass / st.rho[i]) * cut
         return push, ramp, moment
 
     @ti.func

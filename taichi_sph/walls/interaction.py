@@ -63,8 +63,8 @@ def contact_type(dim: int, completed: bool = False):
     """One element against one surface: the force on the element [N], distance d [m] and
     normal n, hit (inside the stored band), touching (the normal spring acts), sheared
     (d < h_t on a no-slip wall) with tau_w [Pa], u_tau [m/s], y+ and dF_t/dU / m [1/s];
-    `completed` (the pressure correction): the full push [N] (in force beyond the spring's
-    reach) and the moment B [-]."""
+    `completed` (the moment correction): the full push [N] (in force beyond the spring's
+    reach, under compression) and the moment B [-]."""
     vec = ti.types.vector(dim, float)
     extra = {"push": vec, "moment": ti.types.matrix(dim, dim, float)} if completed else {}
     return ti.types.struct(force=vec, d=float, n=vec, hit=ti.i32, touching=ti.i32, sheared=ti.i32,
@@ -98,9 +98,10 @@ class WallInteraction:
         self.corrections = NearWallCorrections(consts, params, state, kernel, real,
                                                pressure=method.wall_pressure_correction, diffusion=diffusion)
         self.completed = bool(method.wall_pressure_correction)
-        self.Contact = contact_type(self.dim, self.completed)
+        self.renormalised = self.completed and bool(method.wall_moment_correction)
+        self.Contact = contact_type(self.dim, self.renormalised)
         extra = {}
-        if self.completed:  # the pushes, the moments and the wall of the largest moment
+        if self.renormalised:  # the pushes, the moments and the wall of the largest moment
             extra = {"push": ti.types.vector(self.dim, float), "moment": ti.types.matrix(self.dim, self.dim, float),
                      "deepest": ti.i32, "depth": float}
         self.Result = ti.types.struct(force=ti.types.vector(self.dim, float), heat=float, **extra)
@@ -141,7 +142,7 @@ class WallInteraction:
         d, n, hit = self.walls.sample(surface, st.x[i])
         c = self.Contact(force=ti.Vector.zero(float, self.dim), d=d, n=n, hit=hit, touching=0, sheared=0,
                          tau=0.0, u_tau=0.0, y_plus=0.0, rate=0.0)
-        if ti.static(self.completed):
+        if ti.static(self.renormalised):
             c.push = ti.Vector.zero(float, self.dim)
             c.moment = ti.Matrix.zero(float, self.dim, self.dim)
         reach = prm.hn
@@ -175,9 +176,12 @@ class WallInteraction:
             # beyond the spring's reach push as the cut-off neighbours would (inside it the
             # spring already carries the element), and note the moment they would carry
             if hit and d > 0.0 and d < self.kernel.radius:
-                push, ramp, c.moment = self.corrections.pressure_completion(i, self.walls, surface, d, n, prm.hn)
-                c.push = push
-                c.force += ramp * push
+                push, ramp, moment = self.corrections.pressure_completion(i, self.walls, surface, d, n, prm.hn)
+                if ti.static(self.renormalised):
+                    c.push = push
+                    c.moment = moment
+                if self.state.p[i] > 0.0:  # the wall pushes, it does not pull
+                    c.force += ramp * push
         return c
 
     @ti.func
@@ -205,7 +209,7 @@ class WallInteraction:
         """Wall force on element i [N] and wall heat into it [W] (a Result struct); adds the
         reactions to the walls' loads and sets the element's y+."""
         out = self.Result(force=ti.Vector.zero(float, self.dim), heat=0.0)
-        if ti.static(self.completed):
+        if ti.static(self.renormalised):
             out.push = ti.Vector.zero(float, self.dim)
             out.moment = ti.Matrix.zero(float, self.dim, self.dim)
             out.deepest = -1
@@ -220,7 +224,7 @@ class WallInteraction:
                 continue
             w = self.walls.owner[surface]
             c = self.contact(i, surface, self.state.v[i])
-            if ti.static(self.completed):
+            if ti.static(self.renormalised):
                 out.push += c.push
                 out.moment += c.moment
                 if c.moment.trace() > out.depth:
