@@ -123,9 +123,11 @@ def field_report(wall, reach: float) -> dict:
     return out
 
 
-def wall_field_bytes(reports, dim: int, real_bytes: int) -> int:
-    """Device memory of the wall fields: distance and offset per node slot, a slot per brick."""
-    return sum(r["node_slots"] * real_bytes * (1 + dim) + 4 * r["bricks"] for r in reports)
+def wall_field_bytes(reports, dim: int, real_bytes: int, kernel_volume: bool = False) -> int:
+    """Device memory of the wall fields: distance and offset per node slot (with the pressure
+    correction also its field P and moment B), a slot per brick."""
+    per_node = 1 + dim + (dim + dim * dim if kernel_volume else 0)
+    return sum(r["node_slots"] * real_bytes * per_node + 4 * r["bricks"] for r in reports)
 
 
 def wall_law_text(cfg, k: int) -> str:
@@ -231,7 +233,8 @@ def info_numbers(cfg, backend_name: str, precision: str, particles: int, particl
             "particles": per_particle * int(particles),
             "per_particle": per_particle,
             "cells": cell_grid_bytes(int(np.prod(cells))),
-            "walls": wall_field_bytes(reports.values(), cfg.case.dimension, real_bytes),
+            "walls": wall_field_bytes(reports.values(), cfg.case.dimension, real_bytes,
+                                      bool(cfg.method.wall_pressure_correction)),
         },
         "output": output_estimate(cfg, int(particles), real_bytes),
     }

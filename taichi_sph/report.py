@@ -12,7 +12,8 @@ FAST_WALL_MACH = 0.1  # a wall moving faster than this fraction of the sound spe
 
 def case_warnings(cfg, limits: dict) -> list[str]:
     """Warnings about the case: fast walls, a fixed step above one of the time-step
-    `limits` [s] at rest, thermal keys without the thermal model, frames only at the ends."""
+    `limits` [s] at rest, thermal keys without the thermal model, frames only at the ends,
+    the moment correction without the pressure correction."""
     out = []
     for w in cfg.walls:
         if w.motion is not None:
@@ -35,4 +36,7 @@ def case_warnings(cfg, limits: dict) -> list[str]:
                   if b.temperature is not None]
         if where:
             out.append(f"{cfg.source}: {', '.join(where)}: no effect while [thermal] enabled is false")
+    if cfg.method.wall_moment_correction and not cfg.method.wall_pressure_correction:
+        out.append(f"{cfg.source}: [method] wall_moment_correction: no effect while wall_pressure_correction "
+                   f"is false (it renormalises that correction's pressure force)")
     return out

@@ -214,3 +214,38 @@ def test_concave_corner_of_a_polygon():
             & (p[:, 1] < 0.05 + 2 * s0)
 
     check(sim, 1, 0, concave)
+
+
+def test_moment_at_a_corner(tank_3d):
+    """The cut-off moment B (the moment correction's) at nodes by the tank's corner against
+    the same quadrature of int share (x - y) (x) (-grad_x W) dy, within 3 % of B_nn(s0 / 2)."""
+    s0 = tank_3d.consts.element_size
+    r = tank_3d.kernel.radius
+    geometry = tank_3d.walls.geometry
+    flat = [s for w in geometry for s in w.surfaces]
+    sf = geometry[0].surfaces[0]
+    k = flat.index(sf)
+    start = sum(s.grid.n_nodes for s in flat[:k])
+    pos = stored_node_positions(sf.grid)
+    d, n = node_distance_normal(sf)
+    _, b_nn, b_tt = plane_tables(tank_3d.kernel, 3, np.clip(d, 0.0, None))
+    nn = n[:, :, None] * n[:, None, :]
+    moment = tank_3d.walls.device.moment.to_numpy()[start:start + sf.grid.n_nodes] \
+        + (b_tt * (d < r))[:, None, None] * (np.eye(3) - nn) + (b_nn * (d < r))[:, None, None] * nn
+    rel = pos - 0.1
+    sel = pick(pos, np.all((rel > 0.5 * s0) & (rel < r), axis=1))
+    q = r / LATTICE
+    ax = np.arange(-LATTICE, LATTICE + 1) * q
+    off = np.stack(np.meshgrid(*[ax] * 3, indexing="ij"), -1).reshape(-1, 3)
+    dist = np.linalg.norm(off, axis=1)
+    keep = (dist > 0) & (dist < r)
+    off, dist = off[keep], dist[keep]
+    gf = tank_3d.kernel.grad_factor_host(dist)
+    scale = plane_tables(tank_3d.kernel, 3, np.array([0.5 * s0]))[1][0]
+    for i in sel:
+        y = pos[i] - off
+        own = np.clip(0.5 - sf.fluid_distance(y) / q, 0.0, 1.0)
+        behind = sum(np.clip(0.5 - s.fluid_distance(y) / q, 0.0, 1.0) for s in geometry[0].surfaces)
+        share = np.where(own > 0, own / np.maximum(behind, 1.0), 0.0)
+        ref = -np.einsum("n,na,nb->ab", share * gf, off, off) * q ** 3
+        assert np.abs(moment[i] - ref).max() < 0.03 * scale, (pos[i], moment[i], ref)

@@ -87,16 +87,17 @@ class NearWallCorrections:
         st = self.state
         cut = self.plane_kernel_integral(d) * n
         moment = ti.Matrix.zero(float, self.dim, self.dim)
-        if walls.side[surface] != 0:
-            # the plane's at the element's distance and normal, and the field's difference
-            # from it (zero on a flat wall away from its edges)
-            dp, db = walls.kernel_volume_at(surface, st.x[i])
-            cut += dp
-            # only the moment along the surface: across it the lattice's own moment differs
-            # from the continuum's (measured: renormalising it too puts the 2D floor layers
-            # 2.4 % of rho g H above hydrostatic)
-            along = ti.Matrix.identity(float, self.dim) - n.outer_product(n)
-            moment = along @ (self.plane_moment(d, n) + db) @ along
+        if ti.static(walls.kernel_volume):  # the field is held (always, with this correction)
+            if walls.side[surface] != 0:
+                # the plane's at the element's distance and normal, and the field's difference
+                # from it (zero on a flat wall away from its edges)
+                dp, db = walls.kernel_volume_at(surface, st.x[i])
+                cut += dp
+                # only the moment along the surface: across it the lattice's own moment differs
+                # from the continuum's (measured: renormalising it too puts the 2D floor layers
+                # 2.4 % of rho g H above hydrostatic)
+                along = ti.Matrix.identity(float, self.dim) - n.outer_product(n)
+                moment = along @ (self.plane_moment(d, n) + db) @ along
         push = (2.0 * st.p[i] * self.mass / st.rho[i]) * cut
         return push, ramp, moment
 
