@@ -38,10 +38,3 @@ def settle(raw: dict, lines: dict, heights: np.ndarray, surface: float, end: flo
         error[name] = (pressure[name] - RHO * G * (surface - zs)) / (RHO * G * surface)
     return {"error": error, "pressure": pressure, "load": float(np.mean(loads) / weight - 1.0), "sim": sim}
 
-
-def free_surface(sim, x: float, s0: float) -> float:
-    """Height [m] of the free surface above the horizontal position x [m] (2D): the top
-    element within s0 / 2 of the vertical line, plus half a spacing."""
-    pos = sim.positions()
-    near = np.abs(pos[:, 0] - x) < 0.5 * s0
-    return float(pos[near, 1].max() + 0.5 * s0)

@@ -18,17 +18,30 @@ P_TOL = 0.03  # of W_plane(s0 / 2), the push at the spring's reach.  Measured wo
               # tank corner 2.5 % (the field bends on the scale of s0)
 
 
-def reference(sim, wall, surface, x):
-    """-sum over the lattice of share(y) grad_x W(x - y) dV at the points x (N, D)."""
-    kernel = sim.kernel
-    dim = x.shape[1]
+def lattice(kernel, dim):
+    """(spacing q [m], offsets x - y (N, D) [m] within the kernel radius, (1/r) dW/dr there)."""
     q = kernel.radius / LATTICE
     ax = np.arange(-LATTICE, LATTICE + 1) * q
     off = np.stack(np.meshgrid(*[ax] * dim, indexing="ij"), -1).reshape(-1, dim)
     r = np.linalg.norm(off, axis=1)
     keep = (r > 0) & (r < kernel.radius)
-    off, r = off[keep], r[keep]
-    gf = kernel.grad_factor_host(r)
+    return q, off[keep], kernel.grad_factor_host(r[keep])
+
+
+def surface_field(sim, wall, surface):
+    """(Surface, its grid, its slice of the stored P differences, its slice start)."""
+    geometry = sim.walls.geometry
+    flat = [s for w in geometry for s in w.surfaces]
+    k = flat.index(geometry[wall].surfaces[surface])
+    start = sum(s.grid.n_nodes for s in flat[:k])
+    grid = flat[k].grid
+    return flat[k], grid, sim.walls.device.push.to_numpy()[start:start + grid.n_nodes], start
+
+
+def reference(sim, wall, surface, x):
+    """-sum over the lattice of share(y) grad_x W(x - y) dV at the points x (N, D)."""
+    dim = x.shape[1]
+    q, off, gf = lattice(sim.kernel, dim)
     surfaces = sim.walls.geometry[wall].surfaces
     out = []
     for xi in x:
@@ -43,13 +56,8 @@ def reference(sim, wall, surface, x):
 def field_at_nodes(sim, wall, surface):
     """(positions, P) of the stored nodes of one surface: the stored difference plus the
     plane's at the node's distance and normal, as the solver adds them."""
-    geometry = sim.walls.geometry
-    flat = [s for w in geometry for s in w.surfaces]
-    k = flat.index(geometry[wall].surfaces[surface])
-    start = sum(s.grid.n_nodes for s in flat[:k])
-    grid = flat[k].grid
-    push = sim.walls.device.push.to_numpy()[start:start + grid.n_nodes]
-    d, n = node_distance_normal(flat[k])
+    sf, grid, push, _ = surface_field(sim, wall, surface)
+    d, n = node_distance_normal(sf)
     plane = plane_tables(sim.kernel, grid.dim, np.clip(d, 0.0, None))[0] * (d < sim.kernel.radius)
     return stored_node_positions(grid), push + plane[:, None] * n
 
@@ -114,14 +122,9 @@ def test_faces_share_without_double_counting(tank_3d):
 def interpolated(sim, wall, surface, x):
     """P of one surface at the points x as the solver has it: the plane's at the point's
     distance and normal plus the stored difference, trilinear in the nodes."""
-    geometry = sim.walls.geometry
-    flat = [s for w in geometry for s in w.surfaces]
-    k = flat.index(geometry[wall].surfaces[surface])
-    start = sum(s.grid.n_nodes for s in flat[:k])
-    grid = flat[k].grid
-    push = sim.walls.device.push.to_numpy()[start:start + grid.n_nodes]
-    q, phi = flat[k].shape.closest(x)  # the faces' exact distance and normal
-    d = phi if flat[k].side == "outside" else -phi
+    sf, grid, push, _ = surface_field(sim, wall, surface)
+    q, phi = sf.shape.closest(x)  # the faces' exact distance and normal
+    d = phi if sf.side == "outside" else -phi
     n = np.where(d[:, None] >= 0, 1.0, -1.0) * (x - q) / np.maximum(np.linalg.norm(x - q, axis=1), 1e-30)[:, None]
     plane = plane_tables(sim.kernel, grid.dim, np.clip(d, 0.0, None))[0] * (d < sim.kernel.radius)
     u = (x - grid.origin) / grid.voxel
@@ -141,15 +144,8 @@ def interpolated(sim, wall, surface, x):
 
 def reference_union(sim, x):
     """-int grad W over the tank's exterior (no sharing) at the points x."""
-    kernel = sim.kernel
     dim = x.shape[1]
-    q = kernel.radius / LATTICE
-    ax = np.arange(-LATTICE, LATTICE + 1) * q
-    off = np.stack(np.meshgrid(*[ax] * dim, indexing="ij"), -1).reshape(-1, dim)
-    r = np.linalg.norm(off, axis=1)
-    keep = (r > 0) & (r < kernel.radius)
-    off, r = off[keep], r[keep]
-    gf = kernel.grad_factor_host(r)
+    q, off, gf = lattice(sim.kernel, dim)
     out = []
     for xi in x:
         y = xi - off
@@ -222,10 +218,7 @@ def test_moment_at_a_corner(tank_3d):
     s0 = tank_3d.consts.element_size
     r = tank_3d.kernel.radius
     geometry = tank_3d.walls.geometry
-    flat = [s for w in geometry for s in w.surfaces]
-    sf = geometry[0].surfaces[0]
-    k = flat.index(sf)
-    start = sum(s.grid.n_nodes for s in flat[:k])
+    sf, _, _, start = surface_field(tank_3d, 0, 0)
     pos = stored_node_positions(sf.grid)
     d, n = node_distance_normal(sf)
     _, b_nn, b_tt = plane_tables(tank_3d.kernel, 3, np.clip(d, 0.0, None))
@@ -234,13 +227,7 @@ def test_moment_at_a_corner(tank_3d):
         + (b_tt * (d < r))[:, None, None] * (np.eye(3) - nn) + (b_nn * (d < r))[:, None, None] * nn
     rel = pos - 0.1
     sel = pick(pos, np.all((rel > 0.5 * s0) & (rel < r), axis=1))
-    q = r / LATTICE
-    ax = np.arange(-LATTICE, LATTICE + 1) * q
-    off = np.stack(np.meshgrid(*[ax] * 3, indexing="ij"), -1).reshape(-1, 3)
-    dist = np.linalg.norm(off, axis=1)
-    keep = (dist > 0) & (dist < r)
-    off, dist = off[keep], dist[keep]
-    gf = tank_3d.kernel.grad_factor_host(dist)
+    q, off, gf = lattice(tank_3d.kernel, 3)
     scale = plane_tables(tank_3d.kernel, 3, np.array([0.5 * s0]))[1][0]
     for i in sel:
         y = pos[i] - off

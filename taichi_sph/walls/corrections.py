@@ -9,8 +9,9 @@ if they were mirrors of the element:
   ``2 p_i m / rho_i P(x)`` beyond the spring's reach h_n (ramped in over
   ``CORRECTION_RAMP`` s0 so the wall force stays continuous), P the cut-off kernel field
   of the surface (:mod:`.kernel_volume`: corners, edges, curved and concave walls), for an
-  open surface the plane's ``W_plane(d) n``; and the pressure gradient the pair sum
-  carries, short of the cut-off part B of its first moment, is renormalised by (I - B)^-1
+  open surface the plane's ``W_plane(d) n``; with ``method.wall_moment_correction`` also the
+  pressure gradient the pair sum carries along the wall, short of the cut-off part B of its
+  first moment, renormalised by (I - B)^-1
 - viscosity (``method.wall_diffusion_correction``, on no-slip laminar walls beyond h_t):
   mirrors moving at v_w - (d_g/d)(v_i - v_w): ``-2 mu m / rho_i W_plane(d) / d v_t``
 - conduction (same switch, heated walls that are not turbulent, beyond h_t): mirrors at
@@ -74,15 +75,15 @@ class NearWallCorrections:
         return b[0] * nn + b[1] * (ti.Matrix.identity(float, self.dim) - nn)
 
     @ti.func
-    def pressure_completion(self, i, walls, surface, d, n, h_n):
+    def pressure_completion(self, i, walls, surface, d, n, h_n, with_moment: ti.template()):
         """(push [N], ramp [-], moment B [-]) of the neighbours a wall surface cuts off element
         i at distance d: their pull ``2 p m / rho P`` had they the element's pressure (the
         wall force applies it only under compression), the share of it the wall force
         applies (0 inside the spring's reach h_n, which carries the element there, 1 from
         CORRECTION_RAMP s0 beyond), and the part B of the
         pressure gradient's first moment they would carry (renormalised in
-        :meth:`WallInteraction.renormalise`).  An open surface has the plane's push and no
-        moment."""
+        :meth:`WallInteraction.renormalise`; only with_moment, else 0).  An open surface has
+        the plane's push and no moment."""
         ramp = ti.min(ti.max((d - h_n) / (CORRECTION_RAMP * self.s0), 0.0), 1.0)
         st = self.state
         cut = self.plane_kernel_integral(d) * n
@@ -91,13 +92,14 @@ class NearWallCorrections:
             if walls.side[surface] != 0:
                 # the plane's at the element's distance and normal, and the field's difference
                 # from it (zero on a flat wall away from its edges)
-                dp, db = walls.kernel_volume_at(surface, st.x[i])
+                dp, db = walls.kernel_volume_at(surface, st.x[i], with_moment)
                 cut += dp
-                # only the moment along the surface: across it the lattice's own moment differs
-                # from the continuum's (measured: renormalising it too puts the 2D floor layers
-                # 2.4 % of rho g H above hydrostatic)
-                along = ti.Matrix.identity(float, self.dim) - n.outer_product(n)
-                moment = along @ (self.plane_moment(d, n) + db) @ along
+                if ti.static(with_moment):
+                    # only the moment along the surface: across it the lattice's own moment
+                    # differs from the continuum's (measured: renormalising it too puts the 2D
+                    # floor layers 2.4 % of rho g H above hydrostatic)
+                    along = ti.Matrix.identity(float, self.dim) - n.outer_product(n)
+                    moment = along @ (self.plane_moment(d, n) + db) @ along
         push = (2.0 * st.p[i] * self.mass / st.rho[i]) * cut
         return push, ramp, moment
 

@@ -124,23 +124,41 @@ class WallSet:
         return k
 
     @ti.func
-    def sample(self, w, x):
-        """Distance d [m] from surface w on the fluid side (< 0 once through a closed
-        wall), unit normal n towards the fluid, and hit = 1 inside the stored band."""
+    def cell(self, w, x):
+        """The grid cell of surface w holding the world point x: its first node, the
+        fractions along each axis, and 1 when the whole cell lies in the grid (NaN: 0)."""
         xl = x
         if ti.static(self.moving):
             wall = self.owner[w]
             xl = self.rot[wall].transpose() @ (x - self.trans[wall])
         u = (xl - self.origin[w]) * self.inv_voxel[w]
-        hit = 1
+        inside = 1
         base = ti.Vector([0] * self.dim)
         frac = ti.Vector([0.0] * self.dim)
         for a in ti.static(range(self.dim)):
             fa = ti.floor(u[a])
             if not (fa >= 0 and fa < self.nodes[w][a] - 1):  # also rejects NaN
-                hit = 0
+                inside = 0
             base[a] = ti.cast(fa, ti.i32)
             frac[a] = u[a] - fa
+        return base, frac, inside
+
+    @ti.func
+    def corner_weight(self, c: ti.template(), frac):
+        """Trilinear weight of the cell corner c (a static 0/1 index vector)."""
+        wgt = 1.0
+        for a in ti.static(range(self.dim)):
+            if ti.static(c[a] == 1):
+                wgt *= frac[a]
+            else:
+                wgt *= 1.0 - frac[a]
+        return wgt
+
+    @ti.func
+    def sample(self, w, x):
+        """Distance d [m] from surface w on the fluid side (< 0 once through a closed
+        wall), unit normal n towards the fluid, and hit = 1 inside the stored band."""
+        base, frac, hit = self.cell(w, x)
         d = 0.0
         n = ti.Vector([0.0] * self.dim)
         if hit:
@@ -148,12 +166,7 @@ class WallSet:
             off = ti.Vector([0.0] * self.dim)
             n_neg = 0
             for c in ti.static(ti.grouped(ti.ndrange(*([2] * self.dim)))):
-                wgt = 1.0
-                for a in ti.static(range(self.dim)):
-                    if ti.static(c[a] == 1):
-                        wgt *= frac[a]
-                    else:
-                        wgt *= 1.0 - frac[a]
+                wgt = self.corner_weight(c, frac)
                 k = self.node(w, base + c)
                 if k < 0:
                     hit = 0
@@ -183,39 +196,23 @@ class WallSet:
         return d, n, hit
 
     @ti.func
-    def kernel_volume_at(self, w, x):
-        """The cut-off kernel field P [1/m] and moment B [-] of surface w at the world point
-        x (trilinear in the stored nodes; 0 where a cell corner is not stored)."""
-        xl = x
-        if ti.static(self.moving):
-            wall = self.owner[w]
-            xl = self.rot[wall].transpose() @ (x - self.trans[wall])
-        u = (xl - self.origin[w]) * self.inv_voxel[w]
-        ok = 1
-        base = ti.Vector([0] * self.dim)
-        frac = ti.Vector([0.0] * self.dim)
-        for a in ti.static(range(self.dim)):
-            fa = ti.floor(u[a])
-            if not (fa >= 0 and fa < self.nodes[w][a] - 1):
-                ok = 0
-            base[a] = ti.cast(fa, ti.i32)
-            frac[a] = u[a] - fa
+    def kernel_volume_at(self, w, x, with_moment: ti.template()):
+        """The cut-off kernel field P [1/m] and (with_moment, else 0) moment B [-] of surface
+        w at the world point x (trilinear in the stored nodes; 0 where a corner is not stored)."""
+        base, frac, inside = self.cell(w, x)
         p = ti.Vector.zero(float, self.dim)
         b = ti.Matrix.zero(float, self.dim, self.dim)
-        if ok:
+        if inside:
             for c in ti.static(ti.grouped(ti.ndrange(*([2] * self.dim)))):
-                wgt = 1.0
-                for a in ti.static(range(self.dim)):
-                    if ti.static(c[a] == 1):
-                        wgt *= frac[a]
-                    else:
-                        wgt *= 1.0 - frac[a]
+                wgt = self.corner_weight(c, frac)
                 k = self.node(w, base + c)
                 if k >= 0:
                     p += wgt * self.push[k]
-                    b += wgt * self.moment[k]
+                    if ti.static(with_moment):
+                        b += wgt * self.moment[k]
             if ti.static(self.moving):
                 rot = self.rot[self.owner[w]]
                 p = rot @ p
-                b = rot @ b @ rot.transpose()
+                if ti.static(with_moment):
+                    b = rot @ b @ rot.transpose()
         return p, b

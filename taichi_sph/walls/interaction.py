@@ -59,14 +59,14 @@ def load_type(dim: int):
                            heat=float, shear_contacts=float, shear_sum=float, utau_sum=float, yplus_sum=float)
 
 
-def contact_type(dim: int, completed: bool = False):
+def contact_type(dim: int, renormalised: bool = False):
     """One element against one surface: the force on the element [N], distance d [m] and
     normal n, hit (inside the stored band), touching (the normal spring acts), sheared
     (d < h_t on a no-slip wall) with tau_w [Pa], u_tau [m/s], y+ and dF_t/dU / m [1/s];
-    `completed` (the moment correction): the full push [N] (in force beyond the spring's
+    `renormalised` (the moment correction): the full push [N] (in force beyond the spring's
     reach, under compression) and the moment B [-]."""
     vec = ti.types.vector(dim, float)
-    extra = {"push": vec, "moment": ti.types.matrix(dim, dim, float)} if completed else {}
+    extra = {"push": vec, "moment": ti.types.matrix(dim, dim, float)} if renormalised else {}
     return ti.types.struct(force=vec, d=float, n=vec, hit=ti.i32, touching=ti.i32, sheared=ti.i32,
                            tau=float, u_tau=float, y_plus=float, rate=float, **extra)
 
@@ -176,7 +176,8 @@ class WallInteraction:
             # beyond the spring's reach push as the cut-off neighbours would (inside it the
             # spring already carries the element), and note the moment they would carry
             if hit and d > 0.0 and d < self.kernel.radius:
-                push, ramp, moment = self.corrections.pressure_completion(i, self.walls, surface, d, n, prm.hn)
+                push, ramp, moment = self.corrections.pressure_completion(i, self.walls, surface, d, n, prm.hn,
+                                                                          self.renormalised)
                 if ti.static(self.renormalised):
                     c.push = push
                     c.moment = moment

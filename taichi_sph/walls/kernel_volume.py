@@ -27,6 +27,7 @@ import time
 import numpy as np
 import taichi as ti
 
+from ..backend import numpy_real
 from .field import SIDE_CODE
 from .sdf import ABSENT_NEGATIVE, BRICK
 
@@ -241,10 +242,11 @@ _KERNELS: dict = {}
 
 
 def fill_kernel_volume(walls, surfaces, owners, kernel, dim: int) -> list[float]:
-    """Fill ``walls.push`` for every surface with a solid side (surfaces: the builder's
-    :class:`.build.Surface` list); returns the seconds each surface took.
+    """Fill ``walls.push`` and ``walls.moment`` (as differences from the plane's) for every
+    surface with a solid side (surfaces: the builder's :class:`.build.Surface` list);
+    returns the seconds each surface took.
 
-    A flat surface (a plane, a box face) gets the plane's W_plane(d) n at the nodes farther
+    A flat surface (a plane, a box face) gets the plane's P and B at the nodes farther
     than a kernel radius from its wall's other surfaces; every other node within reach and
     not behind another of the wall's surfaces is ray-cast."""
     from .geometry import Face, Plane
@@ -301,7 +303,7 @@ def fill_kernel_volume(walls, surfaces, owners, kernel, dim: int) -> list[float]
             push[starts[w] + idx] = out[:, :dim]
             moment[starts[w] + idx] = out[:, dim:].reshape(-1, dim, dim)
         seconds[w] = time.perf_counter() - t0
-    dtype = walls.push.to_numpy().dtype
+    dtype = numpy_real()
     # stored as the difference from the plane at each node's own distance and normal, which
     # the solver evaluates exactly at the element's (:mod:`.corrections`)
     for w, sf in enumerate(surfaces):
