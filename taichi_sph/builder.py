@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import backend
+from .errors import CaseError, where
 from .equations.scheme import WeaklyCompressibleScheme
 from .integrator import Midpoint, Stepper
 from .kernels import SmoothingKernel
@@ -29,6 +30,7 @@ from .walls.kernel_volume import fill_kernel_volume
 from .walls.host import WallHost
 from .walls.interaction import WallInteraction
 from .walls.snapshot import ContactSnapshot
+from .walls.wall_probes import WallProbeSet, patch
 
 SNAPSHOT_CONTACTS_PER_ELEMENT = 3  # room for wall-load contacts: an element in a corner touches <= 3 walls
 
@@ -58,6 +60,7 @@ class Parts:
     scheme: WeaklyCompressibleScheme
     stepper: Stepper
     probes: ProbeSet
+    wall_probes: WallProbeSet | None
     initial: InitialState
     reach: float  # [m] contact range the wall grids were built for
     warnings: list
@@ -109,7 +112,30 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
     scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction)
     stepper = Stepper(consts, params, state, grid, scheme, midpoint, real, interaction)
     probes = ProbeSet(dim, cfg.probes, state, grid, kernel, consts.mass, real, t_ref=consts.t_ref)
+    gauges = _wall_probes(cfg, walls, interaction, state, consts.element_size, real)
     initial = InitialState(x0, v0, rho0, temp0 if thermal else None)
     return Parts(backend=arch_name, consts=consts, params=params, kernel=kernel, state=state, grid=grid,
-                 walls=walls, scheme=scheme, stepper=stepper, probes=probes, initial=initial, reach=reach,
-                 warnings=warnings)
+                 walls=walls, scheme=scheme, stepper=stepper, probes=probes, wall_probes=gauges, initial=initial,
+                 reach=reach, warnings=warnings)
+
+
+def _wall_probes(cfg, walls, interaction, state, s0, real) -> WallProbeSet | None:
+    """The [[wall_probes]] gauges, their patches measured on the walls' outlines; a CaseError
+    for a gauge that is not on its wall."""
+    if not cfg.wall_probes:
+        return None
+    outlines = walls.outlines()
+    index = {w.name: k for k, w in enumerate(cfg.walls)}
+    patches = []
+    for i, g in enumerate(cfg.wall_probes):
+        points, cells = outlines[g.wall]
+        area, normal, distance = patch(points, cells, g.position, g.radius)
+        at = f"{cfg.source}: {where('wall_probes', i, g.name, 'position', array=True)}"
+        if distance > 0.5 * s0:
+            raise CaseError(f"{at}: expected a point on the surface of wall '{g.wall}' (within s0/2 = "
+                            f"{0.5 * s0:g} m of it), got {list(g.position)}, {distance:.4g} m from it")
+        if interaction is None or area <= 0.0:
+            raise CaseError(f"{at}: expected a point where wall '{g.wall}' has a surface the fluid touches")
+        patches.append((area, normal, distance))
+    return WallProbeSet(cfg.wall_probes, [index[g.wall] for g in cfg.wall_probes], patches, interaction, state,
+                        walls, real)

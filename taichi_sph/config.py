@@ -385,6 +385,22 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
         if any(not lo[a] <= p.position[a] <= hi[a] for a in range(dim)):
             chk.fail(at("position"), f"a point inside the domain {list(lo)}..{list(hi)}", list(p.position))
 
+    sec = SECTION_BY_NAME["wall_probes"]
+    wall_names = [w.name for w in v["walls"]]
+    radius = method["kernel_distance_factor"] * method["element_size"]
+    gauges = []
+    for i, g in enumerate(v["wall_probes"]):
+        at = partial(_where, sec, i, {"name": g.name})
+        if g.name in names:
+            chk.fail(at("name"), "a name not used by another probe or wall probe (both are columns of probes.csv)",
+                     g.name)
+        names.add(g.name)
+        if g.wall not in wall_names:
+            chk.fail(at("wall"), f"the name of a wall of the case ({', '.join(wall_names) or 'none'})"
+                     f"{did_you_mean(g.wall, wall_names)}", g.wall)
+        gauges.append(_replace(g, radius=g.radius or radius))
+    v["wall_probes"] = tuple(gauges)
+
 
 def _replace(obj, **changes):
     from dataclasses import replace

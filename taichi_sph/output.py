@@ -194,7 +194,7 @@ class RunRecorder:
         if sim.config.walls:
             self.write_geometry(sim, rows.get("wall_poses.csv") if resume is not None else None)
 
-        self.probe_columns = sim.probes.columns()
+        self.probe_columns = sim.probe_columns()
         self.walls = [w.name for w in sim.config.walls]
         axes = "xyz"[: sim.dim]
         self._bodies = sim.bodies

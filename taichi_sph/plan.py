@@ -187,7 +187,7 @@ def output_estimate(cfg, particles: int, real_bytes: int) -> dict:
     n_frames = _times(case.end_time, case.output_interval) if out.frames else 0
     poses = len(cfg.walls) * 12 * CSV_BYTES_PER_VALUE + 2 * CSV_BYTES_PER_VALUE if cfg.walls else 0
     frame = frame_bytes(particles, real_bytes, int(thermal) + int(no_slip)) + poses
-    probe_cols = sum(dim if p.quantity == "velocity" else 1 for p in cfg.probes)
+    probe_cols = sum(dim if p.quantity == "velocity" else 1 for p in cfg.probes) + len(cfg.wall_probes)
     wall_cols = len(cfg.walls) * (dim + 3 + 1 + len(WALL_LAW_COLUMNS))
     rows = _times(case.end_time, case.history_interval)
     history = rows * (2 + probe_cols + wall_cols) * CSV_BYTES_PER_VALUE

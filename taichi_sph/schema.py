@@ -224,6 +224,19 @@ SECTIONS = (
                                                 "`density` [kg/m3], `temperature` [K] (thermal model only).",
             choices=PROBE_QUANTITIES),
     ), array=True, required=False),
+    Section("wall_probes", "Pressure gauges on a wall: the fluid's mean normal push on a flat patch of the wall "
+                           "(the load maps' face `pressure` averaged over the patch), every `history_interval` "
+                           "into `probes.csv` [Pa]; a dry gauge reads 0 (docs/walls.md, wall probes).", (
+        Key("name", "name", doc="Gauge name; its column in `probes.csv` (not the name of another probe)."),
+        Key("wall", "name", doc="The wall the gauge is on."),
+        Key("position", "vec", unit="m",
+            doc="Centre of the gauge, on the wall's surface (within s0/2 of it) as the wall is written in the case; "
+                "it moves with the wall."),
+        Key("radius", "pos_float", None, "m",
+            "The patch: the wall's surface within this distance of `position` whose normal is within 60 deg of "
+            "the surface's there (a gauge by an edge does not take the face round the corner); default the "
+            "kernel radius. A radius below ~s0 holds too few contacts to read a pressure."),
+    ), array=True, required=False),
 )
 
 MOTION_TYPES = ("translation", "rotation", "oscillation", "table", "free")

@@ -64,6 +64,7 @@ class Simulation:
         self.walls = parts.walls
         self.stepper = parts.stepper
         self.probes = parts.probes
+        self.wall_probes = parts.wall_probes
         self._initial = parts.initial
         self._reach = parts.reach
         self.warnings: list[str] = parts.warnings  # things the user should know; the CLI prints them
@@ -408,7 +409,16 @@ class Simulation:
         return y
 
     def probe_values(self) -> dict:
-        return self.probes.sample()
+        """{probes.csv column: value} now: the point probes (Pa, m/s, kg/m3, K) and the wall
+        probes [Pa] (their patches' mean push in the last step)."""
+        values = self.probes.sample()
+        if self.wall_probes is not None:
+            values.update(self.wall_probes.sample(self.time, float(self.stepper.midpoint.half_dt[None])))
+        return values
+
+    def probe_columns(self) -> list[str]:
+        """The columns of probes.csv after `time`: point probes, then wall probes."""
+        return self.probes.columns() + (self.wall_probes.columns() if self.wall_probes is not None else [])
 
     def field_values(self, field: str) -> np.ndarray:
         """(N,) float values of an output field of the current state (:mod:`taichi_sph.fields`:

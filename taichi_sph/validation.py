@@ -5,6 +5,7 @@
     python -m taichi_sph.validation runs/poiseuille_2d          (also couette_2d)
     python -m taichi_sph.validation runs/turbulent_channel_2d
     python -m taichi_sph.validation runs/heated_plate_2d       (also heated_channel_2d)
+    python -m taichi_sph.validation runs/spheric2_3d
 
 reads a finished run directory (frames, probes.csv, walls.csv, summary.json), prints how
 far the run is from the reference and, per check, its criterion and PASS or FAIL (or "info"
@@ -56,6 +57,10 @@ HEAT_IN_OUT_TOL = 0.02  # tests/test_thermal.py, heated plate: heat in = heat ou
 FOURIER_TOL = 0.03  # tests/test_thermal.py, heated plate: heat rates against Fourier's k dT / L
 LINEAR_PROFILE_TOL = 0.02  # tests/test_thermal.py, heated plate: temperatures against the linear profile, of dT
 ENERGY_BALANCE_TOL = 1e-3  # tests/test_thermal.py, heated channel: rise of sum m c_p T against the heat in
+IMPACT_TOL = 0.15  # tests/test_spheric2.py: SPHERIC Test 2, impact time at P1 in t* = t sqrt(g/H)
+PLATEAU_TOL = 0.20  # tests/test_spheric2.py: P1's mean pressure over the plateau, relative to the experiment's
+GAUGE_WINDOW = 0.010  # s: the running mean a gauge signal is read through (the impact's spikes are ~1 ms)
+IMPACT_LEVEL = 0.25  # of rho g H: the impact is where the running mean first exceeds this
 
 
 def load_martin_moyce(path) -> tuple[np.ndarray, np.ndarray]:
@@ -164,6 +169,48 @@ def compare_hydrostatic(run_dir: Path, density: float, gravity: float, depth: fl
 
 
 # --- start-up Poiseuille and Couette flow (Morris, Fox & Zhu 1997) ------------------------
+
+
+def running_mean(t, signal, window: float) -> np.ndarray:
+    """Centred running mean of `signal` (NaN read as 0: a dry gauge) over `window` [s] of its
+    evenly spaced times `t` [s]."""
+    values = np.nan_to_num(np.asarray(signal, float))
+    k = max(1, int(round(window / (t[1] - t[0]))))
+    return np.convolve(values, np.ones(k) / k, mode="same")
+
+
+def load_spheric2(path) -> dict:
+    """{quantity: value} of the SPHERIC Test 2 reference file (cases/data/spheric2_kleefsman_2005.csv)."""
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.DictReader(line for line in fh if not line.startswith("#"))]
+    return {r["quantity"]: float(r["value"]) for r in rows}
+
+
+def compare_spheric2(run_dir, depth: float, gravity: float, density: float, reference: dict) -> dict:
+    """Impact time and plateau of the gauge P1 of a SPHERIC Test 2 run: per probes.csv column
+    of P1 (`wall_p1`: the wall probe; `p1`: the element probe), the first time [t*] the
+    GAUGE_WINDOW running mean exceeds IMPACT_LEVEL rho g H, the mean over the plateau window
+    [rho g H], the highest raw sample and the highest running mean [rho g H]."""
+    rows = _read_rows(Path(run_dir) / "probes.csv")
+    t = np.array([float(r["time"]) for r in rows])
+    t_star = t * np.sqrt(gravity / depth)
+    scale = density * gravity * depth
+    plateau = (t_star >= reference["plateau_start"]) & (t_star <= reference["plateau_end"])
+    out = {}
+    for col in ("wall_p1", "p1"):
+        if col not in rows[0]:
+            continue
+        raw = np.array([float(r[col]) for r in rows]) / scale
+        mean = running_mean(t, raw, GAUGE_WINDOW)
+        above = np.nonzero(mean > IMPACT_LEVEL)[0]
+        impact = float(t_star[above[0]]) if len(above) else float("nan")
+        level = float(np.mean(np.nan_to_num(raw[plateau])))
+        out[col] = {"impact": impact, "impact_error": impact - reference["impact_time"],
+                    "plateau": level, "plateau_error": level / reference["plateau_pressure"] - 1.0,
+                    "peak": float(np.nanmax(raw)), "peak_mean": float(mean.max())}
+    if "wall_p1" not in out:
+        raise KeyError("wall_p1")
+    return out
 
 
 def _read_rows(path) -> list[dict]:
@@ -637,6 +684,37 @@ def _heat_balance(run_dir: Path, case, data: Path) -> Report:
     return rep
 
 
+def _spheric2(run_dir: Path, case, data: Path) -> Report:
+    block = case.fluid_blocks[0]
+    gravity = float(np.linalg.norm(case.fluid.gravity))
+    depth = block.max[2] - block.min[2]
+    ref = load_spheric2(data / "spheric2_kleefsman_2005.csv")
+    r = compare_spheric2(run_dir, depth, gravity, case.fluid.density, ref)
+    corrected = case.method.wall_pressure_correction
+    rep = Report(case.case.name, f"SPHERIC Test 2 (Kleefsman et al. 2005), gauge P1 on the box's front face, "
+                                 f"H = {depth:g} m, t* = t sqrt(g/H), s0 = {case.method.element_size:g} m, wall "
+                                 f"pressure correction {'on' if corrected else 'off'}; signals through a "
+                                 f"{1e3 * GAUGE_WINDOW:g} ms running mean:", result=r)
+    for col, label in (("wall_p1", "wall probe"), ("p1", "element probe")):
+        if col in r:
+            g = r[col]
+            rep.lines.append(f"  {label:<13} impact t* = {g['impact']:.3f} (experiment {ref['impact_time']:g}), "
+                             f"plateau {g['plateau']:.3f} rho g H (experiment {ref['plateau_pressure']:g}), peak "
+                             f"{g['peak']:.2f} raw, {g['peak_mean']:.2f} through the mean")
+    g = r["wall_p1"]
+    rep.checks = [
+        Check("impact time at P1 (wall probe), t* - experiment", g["impact_error"], f"{g['impact_error']:+.3f}",
+              f"within +-{IMPACT_TOL:g}", bool(abs(g["impact_error"]) <= IMPACT_TOL)),
+        ratio(f"P1 plateau {ref['plateau_start']:g} < t* < {ref['plateau_end']:g} (wall probe) vs experiment",
+              g["plateau"] / ref["plateau_pressure"], PLATEAU_TOL),
+    ]
+    if "p1" in r:
+        p = r["p1"]
+        rep.checks.append(info("P1 plateau (element probe, s0/2 off the face) vs experiment", p["plateau_error"],
+                               _pct(p["plateau_error"], True), "the wall probe is the gauge"))
+    return rep
+
+
 VALIDATION_CASES = {  # case name: its comparison (the shipped cases/NAME.toml)
     "dam_break_2d": _dam_break,
     "hydrostatic_tank_2d": _hydrostatic,
@@ -646,10 +724,16 @@ VALIDATION_CASES = {  # case name: its comparison (the shipped cases/NAME.toml)
     "heated_plate_2d": _heated_plate,
     "heated_channel_2d": _heat_balance,
 }
+# validation cases whose criteria the model does not meet yet: `taichi-sph validate` compares
+# them (and fails), `taichi-sph verify`, which must pass, leaves them out
+OPEN_CASES = {
+    "spheric2_3d": _spheric2,
+}
+COMPARISONS = {**VALIDATION_CASES, **OPEN_CASES}
 
 
 def evaluate(run_dir, data=None) -> Report:
-    """The checks of a finished run of a validation case (VALIDATION_CASES), chosen by the case
+    """The checks of a finished run of a validation case (COMPARISONS), chosen by the case
     name in summary.json (a name that starts with one of them counts as that case).
 
     Raises ValueError (or OSError for a missing or unreadable file) for input that cannot be
@@ -666,16 +750,16 @@ def evaluate(run_dir, data=None) -> Report:
     except json.JSONDecodeError as exc:
         raise ValueError(f"{run_dir / 'summary.json'}: not valid JSON ({exc})") from None
     name = str(summary.get("case", ""))
-    matches = [c for c in VALIDATION_CASES if name.startswith(c)]
+    matches = [c for c in COMPARISONS if name.startswith(c)]
     if not matches:
         raise ValueError(f"{run_dir}: case {name!r} is not a validation case (no reference data); validation cases: "
-                         + ", ".join(VALIDATION_CASES))
+                         + ", ".join(COMPARISONS))
     stopped = summary.get("stopped")
     if stopped != "end_time":
         raise ValueError(f"{run_dir}: the run stopped early (stopped = {stopped!r}: {summary.get('message', '')}); "
                          f"only a run that reached its end time can be validated")
     case = load(run_dir / "case.toml")
-    return VALIDATION_CASES[max(matches, key=len)](run_dir, case, data)
+    return COMPARISONS[max(matches, key=len)](run_dir, case, data)
 
 
 def main(argv=None) -> int:

@@ -297,6 +297,37 @@ def plot_heated_channel(run_dir: Path, report, out: Path) -> None:
            "Heated channel: energy balance of the turbulent thermal wall function", title_size=10)
 
 
+def plot_spheric2(run_dir: Path, report, out: Path) -> None:
+    """P1's signals (wall probe raw and through the running mean, element probe through the
+    mean) against t*, with the experiment's impact time and plateau."""
+    case = load(run_dir / "case.toml")
+    g = float(np.linalg.norm(case.fluid.gravity))
+    depth = case.fluid_blocks[0].max[2] - case.fluid_blocks[0].min[2]
+    ref = V.load_spheric2(DATA / "spheric2_kleefsman_2005.csv")
+    with open(run_dir / "probes.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    t = np.array([float(r["time"]) for r in rows])
+    ts, scale = t * np.sqrt(g / depth), case.fluid.density * g * depth
+    fig, ax = figure()
+    wall = np.nan_to_num(np.array([float(r["wall_p1"]) for r in rows])) / scale
+    ax.plot(ts, wall, "-", color="tab:blue", lw=0.5, alpha=0.35, label="wall probe, raw (1 ms samples)")
+    ax.plot(ts, V.running_mean(t, wall, V.GAUGE_WINDOW), "-", color="tab:blue",
+            label=f"wall probe, {1e3 * V.GAUGE_WINDOW:g} ms mean")
+    if "p1" in rows[0]:
+        elem = np.array([float(r["p1"]) for r in rows]) / scale
+        ax.plot(ts, V.running_mean(t, elem, V.GAUGE_WINDOW), "-", color="tab:orange",
+                label=f"element probe s0/2 off the face, {1e3 * V.GAUGE_WINDOW:g} ms mean")
+    ax.axvline(ref["impact_time"], color="k", ls="--", lw=1, label=f"experiment: impact t* = {ref['impact_time']:g}")
+    ax.plot([ref["plateau_start"], ref["plateau_end"]], [ref["plateau_pressure"]] * 2, "k-", lw=2.5,
+            label=f"experiment: plateau {ref['plateau_pressure']:g} rho g H")
+    ax.set_xlim(1.0, ts[-1])
+    ax.set_ylim(-0.5, 4.0)
+    r = report.result["wall_p1"]
+    finish(fig, ax, out, "spheric2", "t* = t sqrt(g / H)", "p / (rho g H) at P1",
+           f"SPHERIC Test 2, s0 = {case.method.element_size:g} m: impact t* {r['impact']:.2f}, plateau "
+           f"{r['plateau']:.2f} rho g H (wall probe)", legend_loc="upper right")
+
+
 PLOTS = {
     "dam_break_2d": plot_dam_break,
     "hydrostatic_tank_2d": plot_hydrostatic,
@@ -305,6 +336,7 @@ PLOTS = {
     "turbulent_channel_2d": plot_channel,
     "heated_plate_2d": plot_heated_plate,
     "heated_channel_2d": plot_heated_channel,
+    "spheric2_3d": plot_spheric2,
 }
 
 

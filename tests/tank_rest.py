@@ -14,7 +14,8 @@ def settle(raw: dict, lines: dict, heights: np.ndarray, surface: float, end: flo
     """Run `raw` (a case dict) to `end` [s] with pressure probes at `heights` [m] on each of
     `lines` ({name: horizontal position}); average over the last `window` [s].  Returns
     {"error": {name: (p - rho g (surface - z)) / (rho g surface) per height}, "pressure": {name:
-    mean p [Pa] per height}, "load": vertical load on `wall` over the fluid weight - 1, "sim"}."""
+    mean p [Pa] per height}, "load": vertical load on `wall` over the fluid weight - 1, "means":
+    {probes.csv column: mean over the window} (the case's wall probes too), "sim"}."""
     dim = raw["case"]["dimension"]
     raw = dict(raw)
     raw["probes"] = [{"name": f"{name}_{k}", "position": [float(c) for c in np.atleast_1d(xy)] + [float(z)],
@@ -36,5 +37,7 @@ def settle(raw: dict, lines: dict, heights: np.ndarray, surface: float, end: flo
         zs = heights[name]
         pressure[name] = np.array([np.mean([s[f"{name}_{k}"] for s in samples]) for k in range(len(zs))])
         error[name] = (pressure[name] - RHO * G * (surface - zs)) / (RHO * G * surface)
-    return {"error": error, "pressure": pressure, "load": float(np.mean(loads) / weight - 1.0), "sim": sim}
+    means = {c: float(np.mean([s[c] for s in samples])) for c in samples[0]}
+    return {"error": error, "pressure": pressure, "load": float(np.mean(loads) / weight - 1.0), "means": means,
+            "sim": sim}
 

@@ -42,6 +42,7 @@ ELEMENTS = {  # elements each shipped case seeds (measured; the counts its comme
     "poiseuille_2d": 200,  # 20 across the gap x 10 along x
     "rotating_paddle_2d": 4880,  # 100 x 50 minus the paddle
     "sloshing_2d": 3000,  # 100 x 30
+    "spheric2_3d": 43120,  # 49 x 40 x 22
     "turbulent_channel_2d": 100,  # 10 across x 10 along x
 }
 

@@ -204,11 +204,11 @@ def _collects(source: str, items, case) -> list[Collect]:
         if file not in FILES:
             _fail(source, f"{here} file", f"expected one of {', '.join(FILES)}, got {file!r}{did_you_mean(file, FILES)}")
         if file == "validation":
-            from ..validation import VALIDATION_CASES
+            from ..validation import COMPARISONS
 
-            if not any(case.case.name.startswith(c) for c in VALIDATION_CASES):
+            if not any(case.case.name.startswith(c) for c in COMPARISONS):
                 _fail(source, f"{here} file", f"'validation' needs a validation case (one of "
-                                              f"{', '.join(VALIDATION_CASES)}); {case.case.name} is none")
+                                              f"{', '.join(COMPARISONS)}); {case.case.name} is none")
         reduce, window = item.get("reduce"), item.get("window")
         if file in CSV_FILES:
             reduce = "last" if reduce is None else reduce
@@ -223,7 +223,8 @@ def _collects(source: str, items, case) -> list[Collect]:
                     _fail(source, f"{here} window", f"expected [t0, t1] in s with t0 < t1, got {window!r}")
                 window = (float(window[0]), float(window[1]))
             owner = column.split(".")[0]
-            known = [w.name for w in case.walls] if file == "walls.csv" else [p.name for p in case.probes]
+            known = [w.name for w in case.walls] if file == "walls.csv" else \
+                [p.name for p in case.probes] + [g.name for g in case.wall_probes]
             if column == "time" or owner not in known:
                 what = "wall" if file == "walls.csv" else "probe"
                 _fail(source, f"{here} column", f"no {what} '{owner}' in {case.case.name}"
