@@ -129,13 +129,14 @@ def _wall_probes(cfg, walls, interaction, state, s0, real) -> WallProbeSet | Non
     patches = []
     for i, g in enumerate(cfg.wall_probes):
         points, cells = outlines[g.wall]
-        area, normal, distance = patch(points, cells, g.position, g.radius)
+        wall = walls.geometry[index[g.wall]]
+        area, normal, distance, signed = patch(points, cells, g.position, g.radius, wall.own_frame_distance)
         at = f"{cfg.source}: {where('wall_probes', i, g.name, 'position', array=True)}"
         if distance > 0.5 * s0:
             raise CaseError(f"{at}: expected a point on the surface of wall '{g.wall}' (within s0/2 = "
                             f"{0.5 * s0:g} m of it), got {list(g.position)}, {distance:.4g} m from it")
         if interaction is None or area <= 0.0:
             raise CaseError(f"{at}: expected a point where wall '{g.wall}' has a surface the fluid touches")
-        patches.append((area, normal, distance))
+        patches.append((area, normal, distance, signed))
     return WallProbeSet(cfg.wall_probes, [index[g.wall] for g in cfg.wall_probes], patches, interaction, state,
                         walls, real)

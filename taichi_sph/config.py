@@ -379,8 +379,9 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
     names = set()
     for i, p in enumerate(v["probes"]):
         at = partial(_where, sec, i, {"name": p.name})
-        if p.name in names:
-            chk.fail(at("name"), "a name not used by another probe", p.name)
+        if p.name in names or p.name == "time":
+            chk.fail(at("name"), "a name not used by another probe, nor 'time' (the first column of probes.csv)",
+                     p.name)
         names.add(p.name)
         if any(not lo[a] <= p.position[a] <= hi[a] for a in range(dim)):
             chk.fail(at("position"), f"a point inside the domain {list(lo)}..{list(hi)}", list(p.position))
@@ -391,9 +392,9 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
     gauges = []
     for i, g in enumerate(v["wall_probes"]):
         at = partial(_where, sec, i, {"name": g.name})
-        if g.name in names:
-            chk.fail(at("name"), "a name not used by another probe or wall probe (both are columns of probes.csv)",
-                     g.name)
+        if g.name in names or g.name == "time":
+            chk.fail(at("name"), "a name not used by another probe or wall probe, nor 'time' (all are columns of "
+                     "probes.csv)", g.name)
         names.add(g.name)
         if g.wall not in wall_names:
             chk.fail(at("wall"), f"the name of a wall of the case ({', '.join(wall_names) or 'none'})"

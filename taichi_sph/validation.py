@@ -60,7 +60,7 @@ ENERGY_BALANCE_TOL = 1e-3  # tests/test_thermal.py, heated channel: rise of sum 
 IMPACT_TOL = 0.15  # tests/test_spheric2.py: SPHERIC Test 2, impact time at P1 in t* = t sqrt(g/H)
 PLATEAU_TOL = 0.20  # tests/test_spheric2.py: P1's mean pressure over the plateau, relative to the experiment's
 GAUGE_WINDOW = 0.010  # s: the running mean a gauge signal is read through (the impact's spikes are ~1 ms)
-IMPACT_LEVEL = 0.25  # of rho g H: the impact is where the running mean first exceeds this
+IMPACT_LEVEL = 0.25  # of rho g H: the impact is the first sample above this
 
 
 def load_martin_moyce(path) -> tuple[np.ndarray, np.ndarray]:
@@ -175,7 +175,7 @@ def running_mean(t, signal, window: float) -> np.ndarray:
     """Centred running mean of `signal` (NaN read as 0: a dry gauge) over `window` [s] of its
     evenly spaced times `t` [s]."""
     values = np.nan_to_num(np.asarray(signal, float))
-    k = max(1, int(round(window / (t[1] - t[0]))))
+    k = min(len(values), max(1, int(round(window / (t[1] - t[0])))))
     return np.convolve(values, np.ones(k) / k, mode="same")
 
 
@@ -188,10 +188,15 @@ def load_spheric2(path) -> dict:
 
 def compare_spheric2(run_dir, depth: float, gravity: float, density: float, reference: dict) -> dict:
     """Impact time and plateau of the gauge P1 of a SPHERIC Test 2 run: per probes.csv column
-    of P1 (`wall_p1`: the wall probe; `p1`: the element probe), the first time [t*] the
-    GAUGE_WINDOW running mean exceeds IMPACT_LEVEL rho g H, the mean over the plateau window
-    [rho g H], the highest raw sample and the highest running mean [rho g H]."""
-    rows = _read_rows(Path(run_dir) / "probes.csv")
+    of P1 (`wall_p1`: the wall probe; `p1`: the element probe), the first time [t*] a sample
+    exceeds IMPACT_LEVEL rho g H (the raw signal: a centred mean would see the impact up to
+    half its width early), the mean over the plateau window [rho g H], the highest raw
+    sample and the highest GAUGE_WINDOW running mean [rho g H]."""
+    path = Path(run_dir) / "probes.csv"
+    rows = _read_rows(path)
+    if len(rows) < 2 or "wall_p1" not in rows[0]:
+        raise ValueError(f"{path}: expected a history with a column wall_p1 (the case's wall probe at P1) and at "
+                         f"least two rows")
     t = np.array([float(r["time"]) for r in rows])
     t_star = t * np.sqrt(gravity / depth)
     scale = density * gravity * depth
@@ -202,14 +207,12 @@ def compare_spheric2(run_dir, depth: float, gravity: float, density: float, refe
             continue
         raw = np.array([float(r[col]) for r in rows]) / scale
         mean = running_mean(t, raw, GAUGE_WINDOW)
-        above = np.nonzero(mean > IMPACT_LEVEL)[0]
+        above = np.nonzero(np.nan_to_num(raw) > IMPACT_LEVEL)[0]
         impact = float(t_star[above[0]]) if len(above) else float("nan")
         level = float(np.mean(np.nan_to_num(raw[plateau])))
         out[col] = {"impact": impact, "impact_error": impact - reference["impact_time"],
                     "plateau": level, "plateau_error": level / reference["plateau_pressure"] - 1.0,
                     "peak": float(np.nanmax(raw)), "peak_mean": float(mean.max())}
-    if "wall_p1" not in out:
-        raise KeyError("wall_p1")
     return out
 
 
@@ -693,8 +696,8 @@ def _spheric2(run_dir: Path, case, data: Path) -> Report:
     corrected = case.method.wall_pressure_correction
     rep = Report(case.case.name, f"SPHERIC Test 2 (Kleefsman et al. 2005), gauge P1 on the box's front face, "
                                  f"H = {depth:g} m, t* = t sqrt(g/H), s0 = {case.method.element_size:g} m, wall "
-                                 f"pressure correction {'on' if corrected else 'off'}; signals through a "
-                                 f"{1e3 * GAUGE_WINDOW:g} ms running mean:", result=r)
+                                 f"pressure correction {'on' if corrected else 'off'}; impact: the first sample "
+                                 f"above {IMPACT_LEVEL:g} rho g H; plateau: the mean of the samples:", result=r)
     for col, label in (("wall_p1", "wall probe"), ("p1", "element probe")):
         if col in r:
             g = r[col]

@@ -2,12 +2,13 @@
 elements, the shipped case is 0.025 m): the gauge P1 on the box's front face against the
 experiment through `taichi-sph validate`'s comparison (taichi_sph/validation.py).
 
-Measured (2-core CPU, f32), wall probe P1, 10 ms running mean:
+Measured (2-core CPU, f32), wall probe P1 (impact: the first sample above 0.25 rho g H;
+plateau: the mean of the samples):
 
 | s0 | impact t* (experiment 1.67) | plateau, rho g H (experiment 0.62) | element probe plateau |
 |---|---|---|---|
-| 0.05 m (this test) | 1.905 | 0.772 (+24.6 %) | 0.403 |
-| 0.025 m (shipped, docs/validation.md) | 1.791 | 0.826 (+33 %) | 0.475 |
+| 0.05 m (this test) | 1.917 | 0.772 (+24.6 %) | 0.403 |
+| 0.025 m (shipped, docs/validation.md) | 1.803 | 0.826 (+33 %) | 0.475 |
 
 The shipped resolution meets the impact time, this coarse one does not (xfail); neither
 meets the plateau (xfail).
@@ -49,8 +50,8 @@ def test_the_gauge_sees_the_impact_and_the_plateau(report):
     assert element["plateau"] < wall["plateau"]  # the element probe reads the half-empty support low
 
 
-@pytest.mark.xfail(strict=True, reason="at s0 = 0.05 m the front is slow: impact at t* = 1.905 against the "
-                                       "experiment's 1.67 (1.791 at the shipped 0.025 m, which passes)")
+@pytest.mark.xfail(strict=True, reason="at s0 = 0.05 m the front is slow: impact at t* = 1.917 against the "
+                                       "experiment's 1.67 (1.803 at the shipped 0.025 m, which passes)")
 def test_impact_time(report):
     assert abs(report.result["wall_p1"]["impact_error"]) <= V.IMPACT_TOL
 

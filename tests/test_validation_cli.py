@@ -186,7 +186,7 @@ def test_a_case_without_reference_data(tmp_path):
     code, out, err = _validate(run)
     assert code == 2 and out == ""
     assert "'sloshing_2d' is not a validation case" in err
-    for name in validation.VALIDATION_CASES:
+    for name in validation.COMPARISONS:
         assert name in err
 
 

@@ -20,17 +20,38 @@ def _box():
 
 
 def test_patch_on_a_face_is_the_disc():
-    area, normal, distance = patch(*_box(), [0.5, 0.5, 0.0], R)
+    area, normal, distance, _ = patch(*_box(), [0.5, 0.5, 0.0], R)
     assert area == pytest.approx(math.pi * R * R, rel=2e-3)  # the two triangles' diagonal crosses the disc
     assert abs(normal[2]) == pytest.approx(1.0) and distance == pytest.approx(0.0, abs=1e-12)
 
 
 def test_patch_by_an_edge_leaves_out_the_face_round_the_corner():
     h = 0.05  # m, the centre's height above the floor edge on the side face x = 0
-    area, normal, _ = patch(*_box(), [0.0, 0.5, h], R)
+    area, normal, _, _ = patch(*_box(), [0.0, 0.5, h], R)
     segment = R * R * math.acos(h / R) - h * math.sqrt(R * R - h * h)  # the disc below the edge
     assert area == pytest.approx(math.pi * R * R - segment, rel=2e-3)
     assert abs(normal[0]) == pytest.approx(1.0)
+
+
+def _box_sdf(lo, hi):
+    """Signed distance of points to the box lo..hi, > 0 outside (where the fluid is)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+
+    def phi(p):
+        q = np.abs(p - 0.5 * (lo + hi)) - 0.5 * (hi - lo)
+        return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+    return phi
+
+
+def test_patch_on_a_thin_plate_leaves_out_its_back():
+    lo, hi = [0.0, 0.0, 0.0], [1.0, 1.0, 0.02]  # a plate 2 cm thick, wetted above
+    tm = primitive_mesh("box", min=lo, max=hi)
+    v, f = np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64)
+    both, _, _, signed = patch(v, f, [0.5, 0.5, 0.02], R)
+    assert not signed and both == pytest.approx(math.pi * R * R + math.pi * (R * R - 0.02 ** 2), rel=5e-3)
+    top, normal, _, signed = patch(v, f, [0.5, 0.5, 0.02], R, _box_sdf(lo, hi))
+    assert signed and normal[2] == pytest.approx(1.0)  # towards the fluid
+    assert top == pytest.approx(math.pi * R * R, rel=2e-3)
 
 
 def test_patch_in_2d_is_exact():
@@ -83,3 +104,30 @@ def test_gauge_inputs_are_checked():
     raw["wall_probes"][0]["name"] = "p_floor"
     with pytest.raises(CaseError, match=r"name: expected a name not used by another probe"):
         Simulation.from_dict(raw, arch="cpu")
+
+
+def test_spheric2_comparison_on_a_synthetic_signal(tmp_path):
+    """compare_spheric2 on a made-up P1 record: a step to 5 rho g H at t* = 1.70, then a
+    plateau of 0.62 rho g H with a 10 % ripple from t* = 2.5 on."""
+    from taichi_sph import validation as V
+
+    depth, g, rho = 0.55, 9.81, 1000.0
+    scale = rho * g * depth
+    t = np.arange(0.0, 1.1, 0.001)
+    ts = t * np.sqrt(g / depth)
+    p = np.where(ts >= 1.70, 5.0, 0.0)
+    p = np.where(ts >= 2.5, 0.62 * (1.0 + 0.1 * np.sin(2 * np.pi * t / 0.004)), p)
+    with open(tmp_path / "probes.csv", "w") as fh:
+        fh.write("time,p1,wall_p1\n")
+        for a, b in zip(t, p * scale):
+            fh.write(f"{a:.6f},{0.5 * b:.6f},{b:.6f}\n")
+    ref = V.load_spheric2(V.Path(V.__file__).resolve().parents[1] / "cases" / "data" / "spheric2_kleefsman_2005.csv")
+    r = V.compare_spheric2(tmp_path, depth, g, rho, ref)
+    dt_star = 0.001 * np.sqrt(g / depth)
+    assert abs(r["wall_p1"]["impact"] - 1.70) <= dt_star  # the first sample at or after the step
+    assert r["wall_p1"]["plateau"] == pytest.approx(0.62, abs=2e-3)  # the ripple averages out
+    assert r["wall_p1"]["peak"] == pytest.approx(5.0)
+    assert r["p1"]["plateau"] == pytest.approx(0.31, abs=1e-3)
+    (tmp_path / "probes.csv").write_text("time,p1\n0.0,0.0\n")
+    with pytest.raises(ValueError, match="wall_p1"):
+        V.compare_spheric2(tmp_path, depth, g, rho, ref)

@@ -1,7 +1,8 @@
 """Wall pressure gauges: the mean normal push of the fluid on a patch of a wall.
 
 A wall probe is a flat gauge face: the part of its wall's surface within ``radius`` of
-the probe point whose normal is within 60 degrees of the surface normal there.  Its
+the probe point whose normal (towards the fluid) is within 60 degrees of the surface normal
+there.  Its
 reading is
 
     p = sum_c (F_c . n_c) / A
@@ -23,6 +24,7 @@ import taichi as ti
 from ..backend import numpy_real
 
 FACING = 0.5  # cos 60 deg: a face or contact belongs to the gauge when its normal is this close to the gauge's
+STEP_FRACTION = 0.05  # of the radius: how far off a face its fluid side is looked for
 SUBDIVISIONS_PER_RADIUS = 40  # triangles are cut into pieces r/40 across to measure the patch area
 MAX_SUBDIVISIONS = 2000
 
@@ -78,30 +80,59 @@ def _triangle_area_within(tri, centre, radius):
     return 0.5 * np.linalg.norm(np.cross(e1, e2)) * inside / (n * n)
 
 
-def patch(points, cells, position, radius):
-    """(area [m2; 2D: m], unit normal, distance [m] from `position` to the surface) of the
-    gauge face at `position` on the outline (points (P, D), cells (F, 2|3))."""
+def _towards_fluid(side_distance, points, normals, step):
+    """Each unit normal (M, D) at its point turned towards the fluid (side_distance: the
+    wall's fluid-side distance of points); 0 where both sides are fluid (an open surface)."""
+    ahead = side_distance(points + step * normals)
+    behind = side_distance(points - step * normals)
+    return np.sign(ahead - behind)[:, None] * normals
+
+
+def patch(points, cells, position, radius, side_distance=None):
+    """(area [m2; 2D: m], unit normal towards the fluid, distance [m] from `position` to the
+    surface, signed) of the gauge face at `position` on the outline (points (P, D), cells
+    (F, 2|3)).  side_distance: the wall's fluid-side distance of points in the outline's
+    frame (``Wall.own_frame_distance``); with it the faces that look away from the gauge's
+    fluid (the back of a thin plate, the far wall of a narrow gap) are not on the patch.
+    signed is False where the fluid is on both sides (or no side_distance is given): then
+    faces and contacts facing either way count."""
     points = np.asarray(points, float)
     cells = np.asarray(cells, np.int64)
     distance, normal = _nearest_face(points, cells, position)
     centre = np.asarray(position, float)
+    step = STEP_FRACTION * radius
+    signed = False
+    if side_distance is not None:
+        oriented = _towards_fluid(side_distance, centre[None], normal[None], step)[0]
+        if np.any(oriented != 0.0):
+            normal, signed = oriented, True
     if cells.shape[1] == 2:
         a, b = points[cells[:, 0]], points[cells[:, 1]]
         e = b - a
-        facing = np.abs(e[:, 0] * normal[1] - e[:, 1] * normal[0]) >= FACING * np.linalg.norm(e, axis=1)
-        area = float(np.sum(_segment_length_within(a[facing], b[facing], centre, radius)))
+        fn = np.stack([-e[:, 1], e[:, 0]], axis=1)
+        mid = 0.5 * (a + b)
     else:
         tri = points[cells]
         fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        norm = np.linalg.norm(fn, axis=1)
-        facing = np.abs(fn @ normal) >= FACING * np.maximum(norm, 1e-300)
+        mid = tri.mean(axis=1)
+    fn = fn / np.maximum(np.linalg.norm(fn, axis=1), 1e-300)[:, None]
+    if cells.shape[1] == 2:
+        near = np.nonzero(_segment_length_within(a, b, centre, radius) > 0.0)[0]
+    else:
         from trimesh.triangles import closest_point
 
-        near = np.nonzero(facing)[0]
-        q = closest_point(tri[near], np.repeat(centre[None], len(near), axis=0))
-        near = near[np.linalg.norm(q - centre, axis=1) <= radius]
+        q = closest_point(tri, np.repeat(centre[None], len(tri), axis=0))
+        near = np.nonzero(np.linalg.norm(q - centre, axis=1) <= radius)[0]
+    if signed:
+        facing = _towards_fluid(side_distance, mid[near], fn[near], step) @ normal >= FACING
+    else:
+        facing = np.abs(fn[near] @ normal) >= FACING
+    near = near[facing]
+    if cells.shape[1] == 2:
+        area = float(np.sum(_segment_length_within(a[near], b[near], centre, radius)))
+    else:
         area = float(sum(_triangle_area_within(tri[k], centre, radius) for k in near))
-    return area, normal, distance
+    return area, normal, distance, signed
 
 
 @ti.data_oriented
@@ -111,7 +142,8 @@ class WallProbeSet:
 
     def __init__(self, configs, wall_index, patches, interaction, state, walls_host, real):
         """configs: the [[wall_probes]] entries; wall_index: per probe its wall's index;
-        patches: per probe (area, normal, distance) of :func:`patch`, in the wall's own frame."""
+        patches: per probe (area, normal, distance, signed) of :func:`patch`, in the wall's own
+        frame."""
         self.configs = tuple(configs)
         self.n = len(self.configs)
         self.dim = state.dim
@@ -119,19 +151,21 @@ class WallProbeSet:
         self.interaction = interaction
         self.walls_host = walls_host
         self.wall_of = np.asarray(wall_index, np.int32)
-        self.area = np.array([a for a, _, _ in patches], float)
+        self.area = np.array([a for a, _, _, _ in patches], float)
         self.centre0 = np.array([c.position for c in self.configs], float).reshape(self.n, self.dim)
-        self.normal0 = np.array([n for _, n, _ in patches], float).reshape(self.n, self.dim)
+        self.normal0 = np.array([n for _, n, _, _ in patches], float).reshape(self.n, self.dim)
         self.radius = np.array([c.radius for c in self.configs], float)
         n = max(1, self.n)
         self.centre = ti.Vector.field(self.dim, real, n)  # where the patch is now [m]
         self.normal = ti.Vector.field(self.dim, real, n)
         self.wall = ti.field(ti.i32, n)
+        self.signed = ti.field(ti.i32, n)  # 1: only contacts whose normal faces the gauge's way
         self.radius2 = ti.field(real, n)
         self.reach2 = ti.field(real, n)  # elements beyond this from the centre cannot touch the patch
         self.push = ti.field(real, n)  # sum of F . n over the patch's contacts [N; 2D N/m]
         if self.n:
             self.wall.from_numpy(self.wall_of)
+            self.signed.from_numpy(np.array([int(sg) for _, _, _, sg in patches], np.int32))
             self.radius2.from_numpy((self.radius ** 2).astype(numpy_real()))
             reach = self.radius + interaction.kernel.radius
             self.reach2.from_numpy((reach ** 2).astype(numpy_real()))
@@ -155,8 +189,11 @@ class WallProbeSet:
                     if c.force.norm_sqr() > 0.0:
                         point = st.x[i] - c.d * c.n
                         for k in range(self.n):
+                            facing = c.n.dot(self.normal[k])
+                            if self.signed[k] == 0:
+                                facing = ti.abs(facing)
                             if self.wall[k] == w and (point - self.centre[k]).norm_sqr() <= self.radius2[k] \
-                                    and ti.abs(c.n.dot(self.normal[k])) >= FACING:
+                                    and facing >= FACING:
                                 self.push[k] += c.force.dot(c.n)
 
     def sample(self, t: float, half_dt: float) -> dict:
