@@ -1,7 +1,7 @@
 """Pressure noise at impact on the SPHERIC Test 2 gauge P1 (cases/spheric2_3d.toml), read
 through running means of several widths.
 
-    python benchmarks/impact_noise.py run --out /tmp/noise                   # delta_sph 0, 0.1 (shipped), 0.3
+    python benchmarks/impact_noise.py run --out /tmp/noise      # the plain model, delta_sph 0, 0.1, 0.3; the case as shipped
     python benchmarks/impact_noise.py run --out /tmp/noise --variant fine method.element_size=0.02
     python benchmarks/impact_noise.py analyse /tmp/noise/delta0 /tmp/noise/delta0.1 ...
 
@@ -34,7 +34,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = ROOT / "cases" / "spheric2_3d.toml"
-VARIANTS = {"delta0": ["method.delta_sph=0"], "delta0.1": [], "delta0.3": ["method.delta_sph=0.3"]}
+PLAIN = ["method.particle_shifting=0", "method.wall_pressure_correction=false"]  # the source model's walls
+VARIANTS = {"delta0": PLAIN + ["method.delta_sph=0"], "delta0.1": PLAIN, "delta0.3": PLAIN + ["method.delta_sph=0.3"],
+            "shipped": []}
 WIDTHS = (0.001, 0.002, 0.005, 0.010, 0.020)  # s
 SMOOTH = 0.050  # s: the "slow" part of the plateau signal the noise is measured against
 H, RHO, G = 0.55, 1000.0, 9.81  # the case's column height [m], density, gravity

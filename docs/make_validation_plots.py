@@ -10,7 +10,7 @@ end time) is reused instead (without it the runs go into a temporary directory).
 prints ``taichi-sph validate`` of each run (exit status 1 when a check failed) and draws
 docs/images/validation_*.png (640 x 420 px: dam_break, hydrostatic_tank, poiseuille, couette,
 turbulent_channel, heated_plate, heated_channel; with ``--cases spheric2_3d`` also
-spheric2_3d, the open case, 9 min) against the references in cases/data/.
+spheric2_3d, 12 min) against the references in cases/data/.
 The plots are :mod:`taichi_sph.validation_plots`' (``taichi-sph validate RUN_DIR --plot``
 draws the same for one run; ``taichi-sph verify --full`` runs all the cases on a Dask cluster
 and writes them into its report).  The runs take 6 s to
@@ -37,7 +37,7 @@ from taichi_sph.validation_plots import plot_run  # noqa: E402
 
 CASES = ("dam_break_2d", "hydrostatic_tank_2d", "poiseuille_2d", "couette_2d", "turbulent_channel_2d",
          "heated_plate_2d", "heated_channel_2d")
-OPEN = tuple(V.OPEN_CASES)  # validation cases that fail their criteria: drawn only when named
+LONG = tuple(V.LONG_CASES)  # validation cases of many minutes: run and drawn only when named
 
 
 def finished(run_dir: Path) -> bool:
@@ -59,7 +59,7 @@ def run(case: str, run_dir: Path, arch: str) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=Path, help="run directories DIR/NAME: reused when finished, else run there")
-    parser.add_argument("--cases", nargs="+", choices=CASES + OPEN, default=list(CASES), metavar="NAME")
+    parser.add_argument("--cases", nargs="+", choices=CASES + LONG, default=list(CASES), metavar="NAME")
     parser.add_argument("--arch", default="cpu", choices=("cpu", "gpu", "auto"), help="for the runs (default cpu)")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "images", help="where the PNGs go")
     args = parser.parse_args(argv)

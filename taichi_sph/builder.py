@@ -14,6 +14,7 @@ import numpy as np
 from . import backend
 from .errors import CaseError, where
 from .equations.scheme import WeaklyCompressibleScheme
+from .equations.shifting import ParticleShifting
 from .integrator import Midpoint, Stepper
 from .kernels import SmoothingKernel
 from .neighbors import CellGrid
@@ -109,7 +110,11 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
         walls.bodies = BodySet(walls, consts)
     midpoint = Midpoint(state, real)
     thin_walls = ThinWalls(dim, state, wall_set, cfg.walls, real)
-    scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction)
+    shifting = None
+    if cfg.method.particle_shifting > 0.0:
+        shifting = ParticleShifting(consts, state, grid, kernel, interaction, cfg.method.particle_shifting, real)
+    scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction,
+                          **({"shifting": shifting} if shifting is not None else {}))
     stepper = Stepper(consts, params, state, grid, scheme, midpoint, real, interaction)
     probes = ProbeSet(dim, cfg.probes, state, grid, kernel, consts.mass, real, t_ref=consts.t_ref)
     gauges = _wall_probes(cfg, walls, interaction, state, consts.element_size, real)

@@ -386,6 +386,11 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
         if any(not lo[a] <= p.position[a] <= hi[a] for a in range(dim)):
             chk.fail(at("position"), f"a point inside the domain {list(lo)}..{list(hi)}", list(p.position))
 
+    if method["particle_shifting"] > 0.0 and v["walls"] and not method["wall_pressure_correction"]:
+        chk.fail(where("method", key="particle_shifting"), "0 unless wall_pressure_correction = true (the shifting "
+                 "completes the concentration at walls with that correction's cut-off kernel field)",
+                 method["particle_shifting"])
+
     sec = SECTION_BY_NAME["wall_probes"]
     wall_names = [w.name for w in v["walls"]]
     radius = method["kernel_distance_factor"] * method["element_size"]

@@ -10,6 +10,7 @@ and the time-step control.
     a(n+1)     = a(x(n+1), rho(n+1), v(n+1/2))          (pressure, viscosity, walls)
     v(n+1)     = v(n+1/2) + dt/2 a(n+1)
     T(n+1)     = T(n) + dt dT/dt(x(n+1), T(n))          (thermal model)
+    x(n+1)    += -A h |v(n+1)| dt grad C               (particle shifting, .equations.shifting)
 
 Positions and density drift together, so pressure is evaluated with a density in step
 with the positions (a density lagging half a step behind drives the acoustic modes
@@ -82,6 +83,8 @@ class Stepper:
         self.drift_density_loop(dt)
         self.scheme.acceleration_loops()
         self.kick_loop(dt)
+        if ti.static(self.scheme.shifted):
+            self.scheme.shifting.shift_loop(dt)
         self.time_step_loop(time_step_factor, other_limit)
         if self.state.n_active[None] == 0:
             self.dt_out[None] = NO_PARTICLES

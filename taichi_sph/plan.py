@@ -207,6 +207,8 @@ def info_numbers(cfg, backend_name: str, precision: str, particles: int, particl
     lim = rest_limits(cfg, consts)
     cells = cell_counts(cfg.domain.min, cfg.domain.max, kernel.radius)
     per_particle = particle_bytes(cfg.case.dimension, consts.thermal, real_bytes) + GRID_BYTES_PER_PARTICLE
+    if cfg.method.particle_shifting > 0.0:  # C and grad C (taichi_sph.equations.shifting)
+        per_particle += (cfg.case.dimension + 1) * real_bytes
     reports = {w.name: field_report(w, reach) for w in walls}
     return {
         "case": cfg.case.name,

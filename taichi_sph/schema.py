@@ -116,6 +116,11 @@ SECTIONS = (
             "(T_w - T_i) / d on `fixed_temperature` walls that are not turbulent (reaction on the wall). Inside h_t "
             "eqs. (2-51)/(2-55) act alone. Not in the source model, whose near-wall layers then run ~5 % fast in "
             "a Poiseuille flow; false gives the source model."),
+        Key("particle_shifting", "nonneg_float", 0.0, "-",
+            "A of the particle shifting dr = -A h |v| dt grad C after each step (Lind et al. 2012, Skillen et al. "
+            "2013), C the element concentration completed at walls by the wall pressure correction's cut-off field "
+            "(which it needs), faded out at the free surface; lets the element file at a wall spread into the gap "
+            "beside it (docs/wall_layer.md). 0: off (the source model)."),
     )),
     Section("output", "What the run writes besides `summary.json`.", (
         Key("frames", "bool", True, "-", "Write particle frames `frames/frame_NNNNNN.vtp` and `particles.pvd`."),

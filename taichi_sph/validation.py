@@ -694,9 +694,11 @@ def _spheric2(run_dir: Path, case, data: Path) -> Report:
     ref = load_spheric2(data / "spheric2_kleefsman_2005.csv")
     r = compare_spheric2(run_dir, depth, gravity, case.fluid.density, ref)
     corrected = case.method.wall_pressure_correction
+    shift = case.method.particle_shifting
     rep = Report(case.case.name, f"SPHERIC Test 2 (Kleefsman et al. 2005), gauge P1 on the box's front face, "
                                  f"H = {depth:g} m, t* = t sqrt(g/H), s0 = {case.method.element_size:g} m, wall "
-                                 f"pressure correction {'on' if corrected else 'off'}; impact: the first sample "
+                                 f"pressure correction {'on' if corrected else 'off'}, particle shifting "
+                                 f"{f'A = {shift:g}' if shift > 0 else 'off'}; impact: the first sample "
                                  f"above {IMPACT_LEVEL:g} rho g H; plateau: the mean of the samples:", result=r)
     for col, label in (("wall_p1", "wall probe"), ("p1", "element probe")):
         if col in r:
@@ -727,12 +729,12 @@ VALIDATION_CASES = {  # case name: its comparison (the shipped cases/NAME.toml)
     "heated_plate_2d": _heated_plate,
     "heated_channel_2d": _heat_balance,
 }
-# validation cases whose criteria the model does not meet yet: `taichi-sph validate` compares
-# them (and fails), `taichi-sph verify`, which must pass, leaves them out
-OPEN_CASES = {
+# validation cases that `taichi-sph verify` leaves out: no coarse version meets their criteria
+# in the minutes its quick mode has (`taichi-sph validate` compares them as the others)
+LONG_CASES = {
     "spheric2_3d": _spheric2,
 }
-COMPARISONS = {**VALIDATION_CASES, **OPEN_CASES}
+COMPARISONS = {**VALIDATION_CASES, **LONG_CASES}
 
 
 def evaluate(run_dir, data=None) -> Report:

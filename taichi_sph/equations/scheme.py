@@ -18,9 +18,11 @@ from .pair import pair_type
 
 @ti.data_oriented
 class WeaklyCompressibleScheme:
-    def __init__(self, consts, params, state, grid, kernel, real, midpoint, thin_walls, walls=None):
+    def __init__(self, consts, params, state, grid, kernel, real, midpoint, thin_walls, walls=None, shifting=None):
         """midpoint: the integrator's half step and rho(n+1/2); thin_walls: pairs they cut
-        are skipped; walls: the wall interaction, None without wall surfaces."""
+        are skipped; walls: the wall interaction, None without wall surfaces; shifting: the
+        particle shifting (:mod:`.shifting`), whose concentration sums the density loop
+        takes, or None."""
         self.consts = consts
         self.params = params
         self.state = state
@@ -30,6 +32,8 @@ class WeaklyCompressibleScheme:
         self.thin_walls = thin_walls
         self.walls = walls
         self.has_walls = walls is not None
+        self.shifting = shifting
+        self.shifted = shifting is not None
         # the near-wall pressure correction renormalises the pressure part of the pair sum
         self.renormalised = self.has_walls and walls.renormalised
         self.Pair = pair_type(consts.dim)
@@ -56,9 +60,15 @@ class WeaklyCompressibleScheme:
             for i in range(st.n_active[None]):
                 self.thin_walls.sample(i)
         for i in range(st.n_active[None]):
-            acc = ti.Vector([0.0])
-            self.grid.for_each_neighbor(i, st.x[i], st.x, self._density_pair, acc)
-            st.drho[i] = acc[0]
+            if ti.static(self.shifted):  # [drho, C, grad C]
+                acc = ti.Vector.zero(float, 2 + self.consts.dim)
+                self.grid.for_each_neighbor(i, st.x[i], st.x, self._density_pair, acc)
+                st.drho[i] = acc[0]
+                self.shifting.store(i, acc)
+            else:
+                acc = ti.Vector([0.0])
+                self.grid.for_each_neighbor(i, st.x[i], st.x, self._density_pair, acc)
+                st.drho[i] = acc[0]
 
     @ti.func
     def _density_pair(self, i, j, xij_end, r2_end, acc: ti.template()):
@@ -74,6 +84,9 @@ class WeaklyCompressibleScheme:
             for t in ti.static(self.density_terms):
                 drho += t.pair(i, j, pr)
             acc[0] += drho
+        if ti.static(self.shifted):  # at the step's end, where the shift is applied
+            if r2_end > self.consts.r_min2 and not self.thin_walls.crosses(i, j, xij_end):
+                self.shifting.pair(j, xij_end, r2_end, acc)
 
     # --- accelerations ---------------------------------------------------------------
     @ti.func

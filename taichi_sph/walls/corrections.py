@@ -104,6 +104,18 @@ class NearWallCorrections:
         return push, ramp, moment
 
     @ti.func
+    def cut_off_gradient(self, i, walls, surface, d, n):
+        """The cut-off kernel field P [1/m] of a wall surface at element i (distance d,
+        normal n): -int_solid grad W, the plane's W_plane(d) n plus the field's difference
+        from it (an open surface: the plane's); the particle shifting's grad C_wall = -P."""
+        cut = self.plane_kernel_integral(d) * n
+        if ti.static(walls.kernel_volume):
+            if walls.side[surface] != 0:
+                dp, _ = walls.kernel_volume_at(surface, self.state.x[i], False)
+                cut += dp
+        return cut
+
+    @ti.func
     def viscous_mirror(self, i, d, n, v_rel):
         """Viscous force [N] of the cut-off neighbours on element i (v_rel relative to the wall)."""
         v_t = v_rel - v_rel.dot(n) * n
