@@ -105,7 +105,9 @@ def init(arch: str = "auto", precision: str = "f32", *, cpu_threads: int | None 
         raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
     if kernel_profiler is None:
         kernel_profiler = _current["profiler"]
-    if _current["arch"] == arch and _current["precision"] == precision and _current["profiler"] == kernel_profiler:
+    threads = cpu_threads or int(os.environ.get("TAICHI_SPH_CPU_THREADS", "0")) or None
+    if (_current["arch"] == arch and _current["precision"] == precision and _current["profiler"] == kernel_profiler
+            and _current.get("threads") == threads):
         return _current["resolved"]
     if arch == "cpu":
         target = ti.cpu
@@ -127,11 +129,11 @@ def init(arch: str = "auto", precision: str = "f32", *, cpu_threads: int | None 
         offline_cache=True,
         kernel_profiler=kernel_profiler,
     )
-    threads = cpu_threads or int(os.environ.get("TAICHI_SPH_CPU_THREADS", "0")) or None
     if threads and target == ti.cpu:
         kwargs["cpu_max_num_threads"] = threads
     ti.init(**kwargs)
-    _current.update(arch=arch, precision=precision, resolved=str(target).split(".")[-1], profiler=kernel_profiler)
+    _current.update(arch=arch, precision=precision, resolved=str(target).split(".")[-1], profiler=kernel_profiler,
+                    threads=threads)
     _current["generation"] += 1
     return _current["resolved"]
 

@@ -24,6 +24,18 @@ from taichi_sph.simulation import Simulation
 
 pytestmark = pytest.mark.validation  # three runs: ~25 s + ~60 s + ~10 s on this project's 2-core machine
 
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    """One CPU thread: the body's load is an atomic sum over the elements, whose order varies
+    between runs on two threads, and the marginally stable square (GM = 0.23 s0) amplifies the
+    last bits: on two threads the code of this change and of the two before it left it 3.2-3.8
+    degrees off upright in three runs and under 3 in three others; on one thread (about as fast
+    here) the run repeats."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("TAICHI_SPH_CPU_THREADS", "1")
+        yield
+
 A = 0.1  # [m] side of the box
 DEPTH = 0.15  # [m] water
 WIDTH = 0.5  # [m] tank
