@@ -25,7 +25,6 @@ Asserts nothing; docs/validation.md quotes its output.
 from __future__ import annotations
 
 import argparse
-import csv
 import subprocess
 import sys
 from pathlib import Path
@@ -39,32 +38,31 @@ VARIANTS = {"delta0": PLAIN + ["method.delta_sph=0"], "delta0.1": PLAIN, "delta0
             "shipped": []}
 WIDTHS = (0.001, 0.002, 0.005, 0.010, 0.020)  # s
 SMOOTH = 0.050  # s: the "slow" part of the plateau signal the noise is measured against
-H, RHO, G = 0.55, 1000.0, 9.81  # the case's column height [m], density, gravity
-IMPACT_WINDOW = (1.5, 2.5)  # t*
-PLATEAU = (3.0, 4.5)  # t*
-LEVEL = 0.25  # rho g H
-
-
-def centred_mean(values, k: int):
-    return np.convolve(values, np.ones(k) / k, mode="same") if k > 1 else values
+IMPACT_WINDOW = (1.5, 2.5)  # t*: where the peak is looked for
 
 
 def analyse(run_dir: Path) -> list[str]:
-    rows = list(csv.DictReader(open(run_dir / "probes.csv", newline="")))
+    from taichi_sph import validation as V
+    from taichi_sph.config import load
+
+    case = load(run_dir / "case.toml")
+    g = float(np.linalg.norm(case.fluid.gravity))
+    depth = case.fluid_blocks[0].max[2] - case.fluid_blocks[0].min[2]
+    ref = V.load_spheric2(ROOT / "cases" / "data" / "spheric2_kleefsman_2005.csv")
+    rows = V.read_rows(run_dir / "probes.csv")
     t = np.array([float(r["time"]) for r in rows])
-    dt = t[1] - t[0]
-    ts = t * np.sqrt(G / H)
+    ts = t * np.sqrt(g / depth)
     impact = (ts > IMPACT_WINDOW[0]) & (ts < IMPACT_WINDOW[1])
-    plateau = (ts > PLATEAU[0]) & (ts < PLATEAU[1])
+    plateau = (ts > ref["plateau_start"]) & (ts < ref["plateau_end"])
     lines = []
     for col in ("wall_p1", "p1"):
         if col not in rows[0]:
             continue
-        raw = np.nan_to_num(np.array([float(r[col]) for r in rows])) / (RHO * G * H)
-        slow = centred_mean(raw, int(round(SMOOTH / dt)))
+        raw = np.nan_to_num(np.array([float(r[col]) for r in rows])) / (case.fluid.density * g * depth)
+        slow = V.running_mean(t, raw, SMOOTH)
         for w in WIDTHS:
-            s = centred_mean(raw, max(1, int(round(w / dt))))
-            above = np.nonzero(s > LEVEL)[0]
+            s = V.running_mean(t, raw, w)
+            above = np.nonzero(s > V.IMPACT_LEVEL)[0]
             noise = float(np.sqrt(np.mean((s - slow)[plateau] ** 2)))
             lines.append(f"| {run_dir.name} | {col} | {1e3 * w:g} | {s[impact].max():.2f} | {noise:.3f} | "
                          f"{s[plateau].mean():.3f} | {ts[above[0]] if len(above) else float('nan'):.3f} |")

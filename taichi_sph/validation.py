@@ -193,7 +193,7 @@ def compare_spheric2(run_dir, depth: float, gravity: float, density: float, refe
     half its width early), the mean over the plateau window [rho g H], the highest raw
     sample and the highest GAUGE_WINDOW running mean [rho g H]."""
     path = Path(run_dir) / "probes.csv"
-    rows = _read_rows(path)
+    rows = read_rows(path)
     if len(rows) < 2 or "wall_p1" not in rows[0]:
         raise ValueError(f"{path}: expected a history with a column wall_p1 (the case's wall probe at P1) and at "
                          f"least two rows")
@@ -216,7 +216,8 @@ def compare_spheric2(run_dir, depth: float, gravity: float, density: float, refe
     return out
 
 
-def _read_rows(path) -> list[dict]:
+def read_rows(path) -> list[dict]:
+    """The rows of a CSV history (`#` comments and blank lines skipped) as {column: float}."""
     lines = [line for line in Path(path).read_text().splitlines() if line.strip() and not line.startswith("#")]
     return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(lines)]
 
@@ -279,11 +280,11 @@ def compare_startup(run_dir, kind: str, data=None) -> dict:
     run_dir = Path(run_dir)
     data = Path(data) if data is not None else Path(__file__).resolve().parents[1] / "cases" / "data"
     series, series_file, column, history_column = STARTUP[kind]
-    rows = _read_rows(data / series_file)
+    rows = read_rows(data / series_file)
     check = max(abs(float(series(r["t_star"], [r["eta"]])[0]) - r[column]) for r in rows)
     if check > SERIES_TOL:
         raise ValueError(f"{data / series_file}: the series formula is {check:.2g} off the file's values")
-    hist = _read_rows(data / "startup_centreline_history.csv")
+    hist = read_rows(data / "startup_centreline_history.csv")
 
     case = load(run_dir / "case.toml")
     p0, n, gap, sliding = _plates(case)
@@ -331,7 +332,7 @@ def compare_startup(run_dir, kind: str, data=None) -> dict:
            "steady_t_star": t_last, "steady": profile_error(t_last, eta, u), "forces": None}
     # the steady plate forces along the flow: the mean of the walls.csv rows in FORCE_WINDOW,
     # when the run got there
-    rows = _read_rows(run_dir / "walls.csv")
+    rows = read_rows(run_dir / "walls.csv")
     if rows and nu * rows[-1]["time"] / gap ** 2 >= STEADY_T_STAR * (1 - FRAME_TIME_TOL):
         lo, hi = FORCE_WINDOW[0] * (1 - FRAME_TIME_TOL), FORCE_WINDOW[1] * (1 + FRAME_TIME_TOL)
         window = [r for r in rows if lo <= nu * r["time"] / gap ** 2 <= hi]
@@ -422,7 +423,7 @@ def compare_heated_plate(run_dir) -> dict:
     d_t = hot.temperature - cold.temperature
     length = case.domain.max[0] - case.domain.min[0]
     fourier = case.fluid.thermal_conductivity * d_t / gap * length
-    rows = _read_rows(run_dir / "walls.csv")
+    rows = read_rows(run_dir / "walls.csv")
     if not rows:
         raise ValueError(f"{run_dir}: walls.csv has no rows: run the case to its end time")
     q_in, q_out = rows[-1][f"{hot.name}.heat"], -rows[-1][f"{cold.name}.heat"]
@@ -453,7 +454,7 @@ def compare_heat_balance(run_dir) -> dict:
     mass = case.fluid.density * case.method.element_size ** case.case.dimension
     energy = [mass * case.fluid.specific_heat * float(np.sum(d["temperature"].astype(float))) for _, _, d in frames]
     t0, t1 = frames[0][0], frames[-1][0]
-    rows = [r for r in _read_rows(run_dir / "walls.csv") if t0 - 1e-12 <= r["time"] <= t1 + 1e-12]
+    rows = [r for r in read_rows(run_dir / "walls.csv") if t0 - 1e-12 <= r["time"] <= t1 + 1e-12]
     t = np.array([r["time"] for r in rows])
     heat = {w.name: float(np.trapezoid([r[f"{w.name}.heat"] for r in rows], t)) for w in case.walls}
     total = sum(heat.values())

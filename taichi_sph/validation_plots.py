@@ -134,7 +134,7 @@ def plot_hydrostatic(run_dir: Path, report, out: Path) -> None:
             label=f"|x - {centre:g}| < 0.1 m: mean of the frames")
     a2.plot(pe, pz, "o", color="tab:red", ms=7, mfc="none", mew=1.5, label="probes: mean every 0.01 s")
     # the probes at the frames' times only: the frames sample the ringing unevenly
-    hist = [h for h in V._read_rows(run_dir / "probes.csv") if h["time"] > settle]
+    hist = [h for h in V.read_rows(run_dir / "probes.csv") if h["time"] > settle]
     at_frames = [h for h in hist if any(abs(h["time"] - t) < 1e-9 for t in frame_times)]
     pf = [100 * (np.mean([h[name] for h in at_frames]) - rho * g * (depth - p["z"])) / scale
           for name, p in probes.items()]
@@ -155,7 +155,7 @@ def plot_startup(run_dir: Path, report, out: Path, kind: str) -> None:
     case = load(run_dir / "case.toml")
     r = report.result
     series, series_file = V.STARTUP[kind][0], V.STARTUP[kind][1]
-    ref_times = sorted({row["t_star"] for row in V._read_rows(DATA / series_file)} - {float("inf")})
+    ref_times = sorted({row["t_star"] for row in V.read_rows(DATA / series_file)} - {float("inf")})
     walls = {w.name: w for w in case.walls}
     rest = next(w for w in case.walls if w.motion is None)
     n = np.asarray(rest.normal, float) / np.linalg.norm(rest.normal)
@@ -186,7 +186,7 @@ def plot_startup(run_dir: Path, report, out: Path, kind: str) -> None:
     ax.set_ylabel(f"u / {unit}")
     ax.legend(fontsize=7, loc="upper left" if kind == "couette" else "lower center")
     ax.grid(alpha=0.3)
-    hist = V._read_rows(DATA / "startup_centreline_history.csv")
+    hist = V.read_rows(DATA / "startup_centreline_history.csv")
     column = V.STARTUP[kind][3]
     ah.plot([h["t_star"] for h in hist], [h[column] for h in hist], "-", color="k", lw=1, label="reference")
     tt = [p["t_star"] for p in r["times"]]
@@ -209,7 +209,7 @@ def plot_channel(run_dir: Path, report, out: Path) -> None:
     marked), with u_tau the window's mean, against u+ = y+ and u+ = ln(E y+) / kappa."""
     r = report.result
     case = load(run_dir / "case.toml")
-    hist = V._read_rows(run_dir / "walls.csv")
+    hist = V.read_rows(run_dir / "walls.csv")
     t = np.array([h["time"] for h in hist])
     exact = r["u_tau_exact"]
     fig, (ax, al) = _plt().subplots(1, 2, figsize=SIZE, dpi=DPI, gridspec_kw={"width_ratios": [1.2, 1]})
@@ -285,7 +285,7 @@ def plot_heated_channel(run_dir: Path, report, out: Path) -> None:
     t_f = np.array([f[0] for f in frames])
     e = np.array([mass * case.fluid.specific_heat * float(np.sum(f[2]["temperature"].astype(float)))
                   for f in frames])
-    hist = V._read_rows(run_dir / "walls.csv")
+    hist = V.read_rows(run_dir / "walls.csv")
     t = np.array([h["time"] for h in hist])
     q = sum(np.array([h[f"{w.name}.heat"] for h in hist]) for w in case.walls)
     heat = np.concatenate([[0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * np.diff(t))])
@@ -304,8 +304,7 @@ def plot_spheric2(run_dir: Path, report, out: Path) -> None:
     g = float(np.linalg.norm(case.fluid.gravity))
     depth = case.fluid_blocks[0].max[2] - case.fluid_blocks[0].min[2]
     ref = V.load_spheric2(DATA / "spheric2_kleefsman_2005.csv")
-    with open(run_dir / "probes.csv", newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    rows = V.read_rows(run_dir / "probes.csv")
     t = np.array([float(r["time"]) for r in rows])
     ts, scale = t * np.sqrt(g / depth), case.fluid.density * g * depth
     fig, ax = figure()

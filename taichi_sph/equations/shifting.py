@@ -22,7 +22,6 @@ domain is dropped by the next step.
 Positions only: velocities and densities are not corrected for the move.
 """
 
-import numpy as np
 import taichi as ti
 
 C_NONE, C_FULL = 0.92, 0.99  # the concentration over which the shift fades in (free surface)
@@ -48,15 +47,6 @@ class ParticleShifting:
         self.coefficient = float(coefficient)
         self.grad = ti.Vector.field(self.dim, real, state.capacity)  # grad C [1/m]
         self.conc = ti.field(real, state.capacity)  # C [-]
-        if self.has_walls:
-            # int_d^R W_plane: the share of the kernel support behind a plane at distance d
-            corr = walls.corrections
-            d = np.linspace(0.0, kernel.radius, corr.plane_w.shape[0])
-            wp = kernel.plane_integral(d)
-            piece = 0.5 * (wp[1:] + wp[:-1]) * np.diff(d)
-            tail = np.concatenate([np.cumsum(piece[::-1])[::-1], [0.0]])
-            self.plane_c = ti.field(real, len(d))
-            self.plane_c.from_numpy(tail.astype(self.conc.to_numpy().dtype))
 
     @ti.func
     def pair(self, j, xij, r2, acc: ti.template()):
@@ -70,16 +60,6 @@ class ParticleShifting:
                 acc[2 + a] += f * xij[a]
 
     @ti.func
-    def _plane_share(self, d):
-        u = ti.max(d, 0.0) / self.kernel.radius * (self.plane_c.shape[0] - 1)
-        val = 0.0
-        if u < self.plane_c.shape[0] - 1:
-            k = ti.cast(ti.floor(u), ti.i32)
-            t = u - k
-            val = (1.0 - t) * self.plane_c[k] + t * self.plane_c[k + 1]
-        return val
-
-    @ti.func
     def store(self, i, acc: ti.template()):
         """C and grad C of element i from the pair sums, its own weight and the walls'."""
         c = acc[1] + self.mass / self.state.rho[i] * self.kernel.w(0.0)
@@ -89,16 +69,14 @@ class ParticleShifting:
         if ti.static(self.has_walls):
             wi = self.walls
             ws = wi.walls
-            mask = -1
-            if ti.static(wi.masked):
-                mask = wi.surface_mask[self.grid.flat(self.grid.cell_coord(self.state.x[i]))]
+            mask = wi.surfaces_near(self.state.x[i])
             for surface in range(ws.n_surfaces):
                 # closed surfaces only: across an open one the fluid on its far side is a neighbour
                 if ((mask >> surface) & 1) == 1 and ws.side[surface] != 0:
                     d, n, hit = ws.sample(surface, self.state.x[i])
                     if hit and d > 0.0 and d < self.kernel.radius:
-                        c += self._plane_share(d)
-                        g -= wi.corrections.cut_off_gradient(i, ws, surface, d, n)
+                        c += wi.corrections.plane_share(d)
+                        g -= wi.corrections.cut_off_field(i, ws, surface, d, n, False)[0]
             for _ in ti.static(range(WALLWARD_PASSES)):
                 for surface in range(ws.n_surfaces):
                     # the first file is not shifted into the spring: it would come back out fast

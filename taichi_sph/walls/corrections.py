@@ -43,34 +43,45 @@ class NearWallCorrections:
         if self.pressure or self.diffusion:
             table = kernel.plane_integral(np.linspace(0.0, kernel.radius, PLANE_TABLE_SIZE + 1))
             self.plane_w.from_numpy(table.astype(self.plane_w.to_numpy().dtype))
-        # the cut-off moment of a plane, normal and tangential parts B_nn(d), B_tt(d) [-]
+        # the cut-off moment of a plane, normal and tangential parts B_nn(d), B_tt(d) [-], and
+        # the share of the kernel support behind it, int_d^R W_plane [-] (particle shifting)
         self.plane_b = ti.Vector.field(2, real, PLANE_TABLE_SIZE + 1)
+        self.plane_c = ti.field(real, PLANE_TABLE_SIZE + 1)
         if self.pressure:
             from .kernel_volume import plane_tables
 
-            _, b_nn, b_tt = plane_tables(kernel, self.dim, np.linspace(0.0, kernel.radius, PLANE_TABLE_SIZE + 1))
+            d = np.linspace(0.0, kernel.radius, PLANE_TABLE_SIZE + 1)
+            _, b_nn, b_tt = plane_tables(kernel, self.dim, d)
             self.plane_b.from_numpy(np.stack([b_nn, b_tt], 1).astype(self.plane_w.to_numpy().dtype))
+            piece = 0.5 * (table[1:] + table[:-1]) * np.diff(d)  # trapezoids of W_plane
+            self.plane_c.from_numpy(np.concatenate([np.cumsum(piece[::-1])[::-1], [0.0]]).astype(
+                self.plane_w.to_numpy().dtype))
 
     @ti.func
-    def plane_kernel_integral(self, d):
-        """W_plane(d) [1/m], linear in the table; 0 beyond the kernel radius."""
+    def _table_at(self, table: ti.template(), d):
+        """A table over [0, R] at distance d, linear between its nodes; 0 beyond R."""
         u = ti.max(d, 0.0) / self.radius * PLANE_TABLE_SIZE
-        val = 0.0
+        val = table[0] * 0.0
         if u < PLANE_TABLE_SIZE:
             k = ti.cast(ti.floor(u), ti.i32)
             t = u - k
-            val = (1.0 - t) * self.plane_w[k] + t * self.plane_w[k + 1]
+            val = (1.0 - t) * table[k] + t * table[k + 1]
         return val
+
+    @ti.func
+    def plane_kernel_integral(self, d):
+        """W_plane(d) [1/m]; 0 beyond the kernel radius."""
+        return self._table_at(self.plane_w, d)
+
+    @ti.func
+    def plane_share(self, d):
+        """int_d^R W_plane [-]: the share of the kernel support behind a plane at distance d."""
+        return self._table_at(self.plane_c, d)
 
     @ti.func
     def plane_moment(self, d, n):
         """The cut-off moment B [-] of a plane at distance d with normal n (0 beyond R)."""
-        u = ti.max(d, 0.0) / self.radius * PLANE_TABLE_SIZE
-        b = ti.Vector([0.0, 0.0])
-        if u < PLANE_TABLE_SIZE:
-            k = ti.cast(ti.floor(u), ti.i32)
-            t = u - k
-            b = (1.0 - t) * self.plane_b[k] + t * self.plane_b[k + 1]
+        b = self._table_at(self.plane_b, d)
         nn = n.outer_product(n)
         return b[0] * nn + b[1] * (ti.Matrix.identity(float, self.dim) - nn)
 
@@ -86,34 +97,32 @@ class NearWallCorrections:
         the plane's push and no moment."""
         ramp = ti.min(ti.max((d - h_n) / (CORRECTION_RAMP * self.s0), 0.0), 1.0)
         st = self.state
-        cut = self.plane_kernel_integral(d) * n
+        cut, db = self.cut_off_field(i, walls, surface, d, n, with_moment)
         moment = ti.Matrix.zero(float, self.dim, self.dim)
-        if ti.static(walls.kernel_volume):  # the field is held (always, with this correction)
+        if ti.static(with_moment and walls.kernel_volume):
             if walls.side[surface] != 0:
-                # the plane's at the element's distance and normal, and the field's difference
-                # from it (zero on a flat wall away from its edges)
-                dp, db = walls.kernel_volume_at(surface, st.x[i], with_moment)
-                cut += dp
-                if ti.static(with_moment):
-                    # only the moment along the surface: across it the lattice's own moment
-                    # differs from the continuum's (measured: renormalising it too puts the 2D
-                    # floor layers 2.4 % of rho g H above hydrostatic)
-                    along = ti.Matrix.identity(float, self.dim) - n.outer_product(n)
-                    moment = along @ (self.plane_moment(d, n) + db) @ along
+                # only the moment along the surface: across it the lattice's own moment
+                # differs from the continuum's (measured: renormalising it too puts the 2D
+                # floor layers 2.4 % of rho g H above hydrostatic)
+                along = ti.Matrix.identity(float, self.dim) - n.outer_product(n)
+                moment = along @ (self.plane_moment(d, n) + db) @ along
         push = (2.0 * st.p[i] * self.mass / st.rho[i]) * cut
         return push, ramp, moment
 
     @ti.func
-    def cut_off_gradient(self, i, walls, surface, d, n):
-        """The cut-off kernel field P [1/m] of a wall surface at element i (distance d,
-        normal n): -int_solid grad W, the plane's W_plane(d) n plus the field's difference
-        from it (an open surface: the plane's); the particle shifting's grad C_wall = -P."""
+    def cut_off_field(self, i, walls, surface, d, n, with_moment: ti.template()):
+        """(P [1/m], the stored part of B [-]) of a wall surface at element i (distance d,
+        normal n): P = -int_solid grad W, the plane's W_plane(d) n plus the field's difference
+        from it (zero on a flat wall away from its edges; an open surface has the plane's
+        alone); B's difference from the plane's only with_moment, else 0.  The particle
+        shifting's grad C_wall is -P."""
         cut = self.plane_kernel_integral(d) * n
-        if ti.static(walls.kernel_volume):
+        db = ti.Matrix.zero(float, self.dim, self.dim)
+        if ti.static(walls.kernel_volume):  # the field is held (always, with the pressure correction)
             if walls.side[surface] != 0:
-                dp, _ = walls.kernel_volume_at(surface, self.state.x[i], False)
+                dp, db = walls.kernel_volume_at(surface, self.state.x[i], with_moment)
                 cut += dp
-        return cut
+        return cut, db
 
     @ti.func
     def viscous_mirror(self, i, d, n, v_rel):

@@ -206,6 +206,15 @@ class WallInteraction:
         return q
 
     @ti.func
+    def surfaces_near(self, x):
+        """Bit s set for each wall surface whose grid overlaps the neighbour cell of x (all
+        bits without the mask)."""
+        mask = -1
+        if ti.static(self.masked):
+            mask = self.surface_mask[self.grid.flat(self.grid.cell_coord(x))]
+        return mask
+
+    @ti.func
     def force_on(self, i):
         """Wall force on element i [N] and wall heat into it [W] (a Result struct); adds the
         reactions to the walls' loads and sets the element's y+."""
@@ -215,9 +224,7 @@ class WallInteraction:
             out.moment = ti.Matrix.zero(float, self.dim, self.dim)
             out.deepest = -1
             out.depth = 0.0
-        mask = -1
-        if ti.static(self.masked):
-            mask = self.surface_mask[self.grid.flat(self.grid.cell_coord(self.state.x[i]))]
+        mask = self.surfaces_near(self.state.x[i])
         nearest = FAR
         yp = NO_Y_PLUS
         for surface in range(self.walls.n_surfaces):

@@ -29,25 +29,18 @@ SUBDIVISIONS_PER_RADIUS = 40  # triangles are cut into pieces r/40 across to mea
 MAX_SUBDIVISIONS = 2000
 
 
-def _nearest_face(points, cells, position):
-    """(distance [m], unit normal) of the outline face nearest `position`."""
+def _face_distances(points, cells, position):
+    """Distance [m] from `position` to each outline face (segments in 2D, triangles in 3D)."""
     p = np.asarray(position, float)
     if cells.shape[1] == 2:
         a, b = points[cells[:, 0]], points[cells[:, 1]]
         e = b - a
         t = np.clip(np.sum((p - a) * e, axis=1) / np.maximum(np.sum(e * e, axis=1), 1e-300), 0.0, 1.0)
-        dist = np.linalg.norm(a + t[:, None] * e - p, axis=1)
-        k = int(np.argmin(dist))
-        n = np.array([-e[k, 1], e[k, 0]])
-    else:
-        from trimesh.triangles import closest_point
+        return np.linalg.norm(a + t[:, None] * e - p, axis=1)
+    from trimesh.triangles import closest_point
 
-        tri = points[cells]
-        q = closest_point(tri, np.repeat(p[None], len(tri), axis=0))
-        dist = np.linalg.norm(q - p, axis=1)
-        k = int(np.argmin(dist))
-        n = np.cross(tri[k, 1] - tri[k, 0], tri[k, 2] - tri[k, 0])
-    return float(dist[k]), n / np.linalg.norm(n)
+    q = closest_point(points[cells], np.repeat(p[None], len(cells), axis=0))
+    return np.linalg.norm(q - p, axis=1)
 
 
 def _segment_length_within(a, b, centre, radius):
@@ -98,14 +91,7 @@ def patch(points, cells, position, radius, side_distance=None):
     faces and contacts facing either way count."""
     points = np.asarray(points, float)
     cells = np.asarray(cells, np.int64)
-    distance, normal = _nearest_face(points, cells, position)
     centre = np.asarray(position, float)
-    step = STEP_FRACTION * radius
-    signed = False
-    if side_distance is not None:
-        oriented = _towards_fluid(side_distance, centre[None], normal[None], step)[0]
-        if np.any(oriented != 0.0):
-            normal, signed = oriented, True
     if cells.shape[1] == 2:
         a, b = points[cells[:, 0]], points[cells[:, 1]]
         e = b - a
@@ -116,13 +102,16 @@ def patch(points, cells, position, radius, side_distance=None):
         fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         mid = tri.mean(axis=1)
     fn = fn / np.maximum(np.linalg.norm(fn, axis=1), 1e-300)[:, None]
-    if cells.shape[1] == 2:
-        near = np.nonzero(_segment_length_within(a, b, centre, radius) > 0.0)[0]
-    else:
-        from trimesh.triangles import closest_point
-
-        q = closest_point(tri, np.repeat(centre[None], len(tri), axis=0))
-        near = np.nonzero(np.linalg.norm(q - centre, axis=1) <= radius)[0]
+    dist = _face_distances(points, cells, centre)
+    nearest = int(np.argmin(dist))
+    distance, normal = float(dist[nearest]), fn[nearest]
+    near = np.nonzero(dist <= radius)[0]
+    step = STEP_FRACTION * radius
+    signed = False
+    if side_distance is not None:
+        oriented = _towards_fluid(side_distance, centre[None], normal[None], step)[0]
+        if np.any(oriented != 0.0):
+            normal, signed = oriented, True
     if signed:
         facing = _towards_fluid(side_distance, mid[near], fn[near], step) @ normal >= FACING
     else:
