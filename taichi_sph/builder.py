@@ -81,7 +81,8 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
     n = len(x0)
     consts = constants_of(cfg, kernel)
     thermal = consts.thermal
-    state = ParticleState(dim, n, real, thermal=thermal)
+    verlet = cfg.method.time_integrator == "verlet"
+    state = ParticleState(dim, n, real, thermal=thermal, history=verlet)
     # on the CPU a stable (serial) binning pass costs ~2 % and makes runs repeatable
     grid = CellGrid(dim, cfg.domain.min, cfg.domain.max, kernel.radius, cfg.domain.periodic, n,
                     stable=arch_name in ("x64", "arm64"))
@@ -108,14 +109,15 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
     walls = WallHost(cfg, geometry, wall_set, interaction, snapshot)
     if any(getattr(m, "type", None) == "free" for m in motions):
         walls.bodies = BodySet(walls, consts)
-    midpoint = Midpoint(state, real)
+    midpoint = None if verlet else Midpoint(state, real)
     thin_walls = ThinWalls(dim, state, wall_set, cfg.walls, real)
     shifting = None
     if cfg.method.particle_shifting > 0.0:
         shifting = ParticleShifting(consts, state, grid, kernel, interaction, cfg.method.particle_shifting, real)
     scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction,
                           **({"shifting": shifting} if shifting is not None else {}))
-    stepper = Stepper(consts, params, state, grid, scheme, midpoint, real, interaction)
+    stepper = Stepper(consts, params, state, grid, scheme, midpoint, real, interaction,
+                      integrator=cfg.method.time_integrator, euler_interval=cfg.method.verlet_euler_interval)
     probes = ProbeSet(dim, cfg.probes, state, grid, kernel, consts.mass, real, t_ref=consts.t_ref)
     gauges = _wall_probes(cfg, walls, interaction, state, consts.element_size, real)
     initial = InitialState(x0, v0, rho0, temp0 if thermal else None)

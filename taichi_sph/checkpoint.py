@@ -154,11 +154,12 @@ def split(arrays: dict) -> dict:
     return out
 
 
-def bytes_per_element(dim: int, thermal: bool, no_slip: bool, real_bytes: int) -> int:
+def bytes_per_element(dim: int, thermal: bool, no_slip: bool, real_bytes: int, history: bool = False) -> int:
     """Checkpoint bytes per element (host only; :meth:`Simulation.checkpoint_arrays` saves
-    x, v, a (D each), rho, drho, p, T with the thermal model, y+ with a no-slip wall, and the
-    i32 id)."""
-    return real_bytes * (3 * dim + 3 + (1 if thermal else 0) + (1 if no_slip else 0)) + 4
+    x, v, a (D each), rho, drho, p, T with the thermal model, y+ with a no-slip wall, the
+    i32 id, and with the Verlet integrator (`history`) v(n-1), rho(n-1) and dT/dt)."""
+    extra = (dim + 1 + (1 if thermal else 0)) if history else 0
+    return real_bytes * (3 * dim + 3 + (1 if thermal else 0) + (1 if no_slip else 0) + extra) + 4
 
 
 # --- providers --------------------------------------------------------------------------

@@ -124,6 +124,9 @@ def _parser() -> argparse.ArgumentParser:
     mode.add_argument("--quick", action="store_true", help="coarse or short versions (default): about a minute on two cores")
     mode.add_argument("--full", action="store_true", help="the shipped cases at their resolution: minutes (2.5 on two cores)")
     verify.add_argument("--out", metavar="DIR", help="study directory (default studies/verify-quick or -full)")
+    verify.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="override a case key in every run, after the quick settings (repeatable), e.g. "
+                             "--set method.time_integrator=verlet")
     cluster_args(verify)
     verify.set_defaults(func=_cmd_verify)
 
@@ -458,7 +461,7 @@ def _cmd_verify(args) -> int:
     try:
         ok, results, report = run_verify(out, quick=not args.full, scheduler=args.scheduler, workers=args.workers,
                                          arch=args.arch, precision=args.precision, threads=args.threads,
-                                         progress=progress)
+                                         progress=progress, overrides=args.set)
     except KeyboardInterrupt:
         _end_progress_line(progress)
         return _study_interrupted(out)

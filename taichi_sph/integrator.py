@@ -12,6 +12,24 @@ and the time-step control.
     T(n+1)     = T(n) + dt dT/dt(x(n+1), T(n))          (thermal model)
     x(n+1)    += -A h |v(n+1)| dt grad C               (particle shifting, .equations.shifting)
 
+``method.time_integrator = "verlet"`` takes one neighbour loop per step instead of two: the
+two-step Verlet scheme of DualSPHysics (Crespo et al. 2015, docs/fluid.md (F-22b)), every
+rate of a step evaluated at one state (x(n), v(n), rho(n)) after the previous step's update:
+
+    x(n+1)   = x(n) + dt v(n) + dt^2/2 a(n)
+    v(n+1)   = v(n-1) + (dt(n-1) + dt) a(n),   rho(n+1) = rho(n-1) + (dt(n-1) + dt) drho/dt(n)
+    T(n+1)   = T(n) + dt dT/dt(n)
+    -- neighbour grid rebuilt; a(n+1), drho/dt(n+1), dT/dt(n+1) in one loop; shifting
+
+and every ``verlet_euler_interval``-th step (and the first after a build, reset or
+evaluation) an Euler step v(n+1) = v(n) + dt a(n), rho(n+1) = rho(n) + dt drho/dt(n), which
+keeps the scheme's second, alternating solution small.  After each centred step the
+Robert-Asselin filter v(n) += nu (v(n+1) - 2 v(n) + v(n-1)) (and rho alike) damps it
+further, enough for the density diffusion; the viscous terms (Morris, artificial) and the
+wall forces' velocity (dashpot, wall shear), stiffer, see v(n-1), rho(n-1): centred, they
+make that solution grow (measured: Poiseuille and Couette flows blew up within 180 steps).  The centred step is neutrally stable for the
+acoustic modes only below omega dt = 1 (the midpoint scheme's leapfrog below 2).
+
 Positions and density drift together, so pressure is evaluated with a density in step
 with the positions (a density lagging half a step behind drives the acoustic modes
 unstable at C_t = 0.25), and the density drift is second order (midpoint rule;
@@ -25,6 +43,7 @@ import math
 
 import taichi as ti
 
+from .schema import INTEGRATORS
 from .walls.contact import stiffness
 from .walls.law_registry import WALL_LAWS
 
@@ -51,11 +70,26 @@ class Midpoint:
         self.rho = ti.field(real, state.capacity)
 
 
+ROBERT_ASSELIN = 0.05  # nu of the filter q(n) += nu (q(n+1) - 2 q(n) + q(n-1)) after a centred Verlet step
+NO_HISTORY = -1  # Stepper.verlet_steps after a build, reset or evaluation: the next step is an Euler step
+
+
 @ti.data_oriented
 class Stepper:
-    def __init__(self, consts, params, state, grid, scheme, midpoint, real, walls=None):
-        """scheme: the fluid's loops (:mod:`.equations.scheme`); walls: the wall interaction
-        or None (its stiffest shear contact bounds the step)."""
+    def __init__(self, consts, params, state, grid, scheme, midpoint, real, walls=None,
+                 integrator: str = "midpoint", euler_interval: int = 40):
+        """scheme: the fluid's loops (:mod:`.equations.scheme`); midpoint: the midpoint
+        integrator's :class:`Midpoint` (None with "verlet"); walls: the wall interaction or
+        None (its stiffest shear contact bounds the step); integrator: one of INTEGRATORS;
+        euler_interval: the Verlet scheme's every how many steps an Euler step."""
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator {integrator!r}: expected one of {INTEGRATORS}")
+        self.verlet = integrator == "verlet"
+        self.euler_interval = int(euler_interval)
+        if self.verlet:
+            self.verlet_steps = ti.field(ti.i32, ())  # Verlet steps since the last Euler step, or NO_HISTORY
+            self.dt_prev = ti.field(real, ())  # the last step [s]
+            self.verlet_steps[None] = NO_HISTORY
         self.consts = consts
         self.params = params
         self.state = state
@@ -70,10 +104,15 @@ class Stepper:
         self.dt_out = ti.field(real, ())
         self.max_speed_seen = ti.field(real, ())  # largest max|v| since the build or reset [m/s]
 
-    @ti.kernel
     def step(self, dt: float, time_step_factor: float, other_limit: float) -> float:
         """Advance by dt [s] (0: evaluate the rates only); return the next adaptive step [s]
         (NOT_FINITE, NO_PARTICLES: the run cannot go on)."""
+        if self.verlet:
+            return self._verlet_step(dt, time_step_factor, other_limit)
+        return self._midpoint_step(dt, time_step_factor, other_limit)
+
+    @ti.kernel
+    def _midpoint_step(self, dt: float, time_step_factor: float, other_limit: float) -> float:
         self.kick_drift_loop(dt)
         self.grid.bin_loop(self.state.x, self.state.n_active)
         self.grid.scan_loop(self.state.n_active)
@@ -83,6 +122,20 @@ class Stepper:
         self.drift_density_loop(dt)
         self.scheme.acceleration_loops()
         self.kick_loop(dt)
+        if ti.static(self.scheme.shifted):
+            self.scheme.shifting.shift_loop(dt)
+        self.time_step_loop(time_step_factor, other_limit)
+        if self.state.n_active[None] == 0:
+            self.dt_out[None] = NO_PARTICLES
+        return self.dt_out[None]
+
+    @ti.kernel
+    def _verlet_step(self, dt: float, time_step_factor: float, other_limit: float) -> float:
+        self.verlet_update_loop(dt)
+        self.grid.bin_loop(self.state.x, self.state.n_active)
+        self.grid.scan_loop(self.state.n_active)
+        self.state.permute_loops(self.grid.dest, self.grid.n_kept)
+        self.scheme.rates_loops()
         if ti.static(self.scheme.shifted):
             self.scheme.shifting.shift_loop(dt)
         self.time_step_loop(time_step_factor, other_limit)
@@ -128,6 +181,41 @@ class Stepper:
             st.v[i] += 0.5 * dt * st.a[i]
             if ti.static(self.consts.thermal):
                 st.T[i] += dt * st.dTdt[i]
+
+    # --- Verlet ------------------------------------------------------------------------
+    @ti.func
+    def verlet_update_loop(self, dt):
+        """x, v, rho (and T) to step n+1 from the rates of step n: a centred step, or an
+        Euler step every euler_interval steps and when there is no history; dt = 0 leaves
+        the state as it is and forgets the history."""
+        st = self.state
+        centred = False
+        if dt == 0.0:
+            self.verlet_steps[None] = NO_HISTORY
+        elif self.verlet_steps[None] == NO_HISTORY or self.verlet_steps[None] >= self.euler_interval - 1:
+            self.verlet_steps[None] = 0
+        else:
+            self.verlet_steps[None] += 1
+            centred = True
+        span = self.dt_prev[None] + dt  # t(n+1) - t(n-1)
+        for i in range(st.n_active[None]):
+            v, rho = st.v[i], st.rho[i]
+            st.x[i] = self.grid.wrap(st.x[i] + dt * v + (0.5 * dt * dt) * st.a[i])
+            if centred:
+                st.v[i] = st.v_prev[i] + span * st.a[i]
+                st.rho[i] = st.rho_prev[i] + span * st.drho[i]
+            else:
+                st.v[i] = v + dt * st.a[i]
+                st.rho[i] = rho + dt * st.drho[i]
+            if centred:  # the Robert-Asselin filter of the middle level damps the second solution
+                st.v_prev[i] = v + ROBERT_ASSELIN * (st.v[i] - 2.0 * v + st.v_prev[i])
+                st.rho_prev[i] = rho + ROBERT_ASSELIN * (st.rho[i] - 2.0 * rho + st.rho_prev[i])
+            else:
+                st.v_prev[i] = v
+                st.rho_prev[i] = rho
+            if ti.static(self.consts.thermal):
+                st.T[i] += dt * st.dTdt[i]
+        self.dt_prev[None] = dt
 
     # --- time-step control ----------------------------------------------------------
     @ti.func

@@ -191,7 +191,9 @@ def output_estimate(cfg, particles: int, real_bytes: int) -> dict:
     wall_cols = len(cfg.walls) * (dim + 3 + 1 + len(WALL_LAW_COLUMNS))
     rows = _times(case.end_time, case.history_interval)
     history = rows * (2 + probe_cols + wall_cols) * CSV_BYTES_PER_VALUE
-    each = checkpoint_bytes_per_element(dim, thermal, no_slip, real_bytes) * particles + CHECKPOINT_OVERHEAD_BYTES
+    verlet = cfg.method.time_integrator == "verlet"
+    each = (checkpoint_bytes_per_element(dim, thermal, no_slip, real_bytes, history=verlet) * particles
+            + CHECKPOINT_OVERHEAD_BYTES)
     kept = min(out.checkpoint_keep, _times(case.end_time, out.checkpoint_interval)) if out.checkpoint_interval else 0
     return {"frames": n_frames, "frame_bytes": frame, "history_bytes": history, "checkpoints": kept,
             "checkpoint_each_bytes": each, "total_bytes": n_frames * frame + history + kept * each}
@@ -206,7 +208,8 @@ def info_numbers(cfg, backend_name: str, precision: str, particles: int, particl
     real_bytes = REAL_BYTES[precision]
     lim = rest_limits(cfg, consts)
     cells = cell_counts(cfg.domain.min, cfg.domain.max, kernel.radius)
-    per_particle = particle_bytes(cfg.case.dimension, consts.thermal, real_bytes) + GRID_BYTES_PER_PARTICLE
+    per_particle = particle_bytes(cfg.case.dimension, consts.thermal, real_bytes,
+                                  history=cfg.method.time_integrator == "verlet") + GRID_BYTES_PER_PARTICLE
     if cfg.method.particle_shifting > 0.0:  # C and grad C (taichi_sph.equations.shifting)
         per_particle += (cfg.case.dimension + 1) * real_bytes
     reports = {w.name: field_report(w, reach) for w in walls}

@@ -75,12 +75,18 @@ def own_providers(sim) -> dict:
     elements = {"x": st.x, "v": st.v, "a": st.a, "rho": st.rho, "drho": st.drho, "p": st.p, "id": st.id}
     if sim.thermal:
         elements["T"] = st.T
+    stepping = {"max_speed": stp.max_speed, "max_accel": stp.max_accel, "dt_out": stp.dt_out,
+                "max_speed_seen": stp.max_speed_seen}
+    if stp.verlet:  # the history and the rates the next step starts from
+        elements.update(v_prev=st.v_prev, rho_prev=st.rho_prev, **({"dTdt": st.dTdt} if sim.thermal else {}))
+        stepping.update(verlet_steps=stp.verlet_steps, dt_prev=stp.dt_prev)
+    else:
+        stepping["half_dt"] = stp.midpoint.half_dt
     bodies = {"bodies": sim.walls.bodies} if sim.walls.bodies else {}
     return {
         "clock": Clock(sim),
         "particles": FieldState({"n_active": st.n_active}, elements, count, constants={"capacity": st.capacity}),
-        "stepper": FieldState({"max_speed": stp.max_speed, "max_accel": stp.max_accel, "dt_out": stp.dt_out,
-                               "max_speed_seen": stp.max_speed_seen, "half_dt": stp.midpoint.half_dt}),
+        "stepper": FieldState(stepping),
         "walls": WallState(sim.walls, count),
         **bodies,
     }

@@ -43,6 +43,7 @@ class Section:
 
 
 KERNELS = ("wendland", "cubic", "quintic")
+INTEGRATORS = ("midpoint", "verlet")  # method.time_integrator (taichi_sph.integrator)
 EOS = ("tait", "linear")
 BOUNDARY_TYPES = tuple(WALL_LAWS)  # the wall-law registry names the choices
 THERMAL_BOUNDARY_TYPES = tuple(THERMAL_WALLS)
@@ -92,6 +93,12 @@ SECTIONS = (
         Key("kernel_distance_factor", "pos_float", 2.6, "-",
             "Kernel support radius R = factor * s0; h = R/2 (wendland, cubic) or R/3 (quintic)."),
         Key("time_step_factor", "pos_float", 0.25, "-", "C_t in dt = C_t h / (c + max|v|)."),
+        Key("time_integrator", "choice", "midpoint", "-",
+            "`midpoint`: kick-drift-kick with the density at the drift's midpoint, two neighbour loops per step "
+            "(docs/fluid.md (F-22)); `verlet`: the two-step Verlet scheme of DualSPHysics, one neighbour loop per "
+            "step and an Euler step every `verlet_euler_interval` steps (docs/fluid.md (F-22b)).", INTEGRATORS),
+        Key("verlet_euler_interval", "pos_int", 40, "-",
+            "With `time_integrator = \"verlet\"`: every how many steps an Euler step (Crespo et al. 2015: 40)."),
         Key("fixed_time_step", "pos_float", None, "s", "Fixed time step; overrides the adaptive step when set."),
         Key("delta_sph", "nonneg_float", 0.1, "-",
             "Density diffusion coefficient delta (Molteni & Colagrossi 2009 with the hydrostatic correction "

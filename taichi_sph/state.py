@@ -12,10 +12,12 @@ import taichi as ti
 ID_BYTES = 2 * 4  # the i32 id and its scratch for the reorder
 
 
-def particle_bytes(dim: int, thermal: bool, real_bytes: int) -> int:
-    """Bytes of the particle fields per particle (host only, for memory checks and info)."""
-    vec = 3 + 1  # x, v, a + scratch
-    scl = 5 + 1 + (2 if thermal else 0)  # rho, drho, p, p/rho^2, rho(n+1/2) + scratch (+ T, dT/dt)
+def particle_bytes(dim: int, thermal: bool, real_bytes: int, history: bool = False) -> int:
+    """Bytes of the particle fields per particle (host only, for memory checks and info).
+    history: the Verlet integrator's v(n-1) and rho(n-1) in place of the midpoint
+    integrator's rho(n+1/2) (:mod:`taichi_sph.integrator`)."""
+    vec = 3 + 1 + (1 if history else 0)  # x, v, a + scratch (+ v(n-1))
+    scl = 5 + 1 + (2 if thermal else 0)  # rho, drho, p, p/rho^2, rho(n+1/2) or rho(n-1) + scratch (+ T, dT/dt)
     return real_bytes * (vec * dim + scl) + ID_BYTES
 
 
@@ -31,12 +33,13 @@ class ParticleState:
     - ``p``    pressure from the equation of state [Pa]
     - ``T``    temperature minus the reference temperature T_ref [K] and ``dTdt`` its rate
                [K/s] (thermal model only; Constants.t_ref)
+    - ``v_prev``, ``rho_prev``  v and rho one step back (``history``: the Verlet integrator)
     - ``id``   the element's number in the seeded order (i32), carried through every reorder,
                so an element can be followed through :meth:`Simulation.ids` and across a restart (the
                frames do not carry it)
     """
 
-    def __init__(self, dim: int, capacity: int, real, thermal: bool = False):
+    def __init__(self, dim: int, capacity: int, real, thermal: bool = False, history: bool = False):
         self.dim = dim
         self.capacity = capacity
         self.x = ti.Vector.field(dim, real, capacity)
@@ -55,13 +58,19 @@ class ParticleState:
             self.T = ti.field(real, capacity)
             self.dTdt = ti.field(real, capacity)
             self.scalar_fields.append(self.T)
+        self.history = bool(history)
+        if self.history:
+            self.v_prev = ti.Vector.field(dim, real, capacity)
+            self.rho_prev = ti.field(real, capacity)
+            self.vector_fields.append(self.v_prev)
+            self.scalar_fields.append(self.rho_prev)
         self.id = ti.field(ti.i32, capacity)
         self._id_tmp = ti.field(ti.i32, capacity)
         self._vec_tmp = ti.Vector.field(dim, real, capacity)
         self._scl_tmp = ti.field(real, capacity)
 
     def bytes_per_particle(self, real_bytes: int) -> int:
-        return particle_bytes(self.dim, self.thermal, real_bytes)
+        return particle_bytes(self.dim, self.thermal, real_bytes, self.history)
 
     @ti.kernel
     def permute_by(self, dest: ti.template(), n_new: ti.template()):

@@ -129,6 +129,7 @@ def test_bytes_per_element():
     """x, v, a (D each), rho, drho, p (+T, +y+) in the real type and the i32 id."""
     assert checkpoint.bytes_per_element(2, False, False, 4) == 4 * 9 + 4
     assert checkpoint.bytes_per_element(3, True, True, 8) == 8 * 14 + 4
+    assert checkpoint.bytes_per_element(3, True, True, 8, history=True) == 8 * (14 + 5) + 4
 
 
 # --- the folder -----------------------------------------------------------------------------------

@@ -2,7 +2,8 @@
 
 The pressure and velocity at probes after t = 0.03 s are compared with a run at a much
 smaller step; halving the step must cut the error by ~4 (second order; a first-order
-scheme gives 2).  f64, so that rounding does not mask the truncation error.
+scheme gives 2).  f64, so that rounding does not mask the truncation error.  The Verlet
+integrator (docs/fluid.md (F-22b)) is first order: measured 1.8 and 2.3.
 """
 
 import copy
@@ -46,11 +47,10 @@ def probe_state(sim, dt: float) -> np.ndarray:
     return np.array([values[c] for c in sorted(values)])
 
 
-@pytest.fixture(scope="module")
-def errors():
+def errors_of(integrator: str) -> list:
     try:
         raw = copy.deepcopy(CASE)
-        raw["method"]["fixed_time_step"] = REFERENCE_STEP
+        raw["method"].update(fixed_time_step=REFERENCE_STEP, time_integrator=integrator)
         sim = Simulation.from_dict(raw, arch="cpu", precision="f64")
         ref = probe_state(sim, REFERENCE_STEP)
         return [np.abs(probe_state(sim, dt) - ref).max() for dt in STEPS]
@@ -58,6 +58,21 @@ def errors():
         backend.init("cpu", "f32")
 
 
+@pytest.fixture(scope="module")
+def errors():
+    return errors_of("midpoint")
+
+
 def test_second_order_in_time(errors):
     ratios = [a / b for a, b in zip(errors, errors[1:])]
     assert all(r > 3.0 for r in ratios), (errors, ratios)
+
+
+def test_the_verlet_integrator_is_first_order():
+    """Halving the step at least ~halves its error (a scheme that did not converge, or an
+    unstable one, would not; measured largest probe errors 2.37, 1.32, 0.577 (pressures, Pa)
+    against the default integrator's 0.90, 0.21,
+    0.051 at the same steps)."""
+    verlet = errors_of("verlet")
+    ratios = [a / b for a, b in zip(verlet, verlet[1:])]
+    assert all(r > 1.6 for r in ratios), (verlet, ratios)

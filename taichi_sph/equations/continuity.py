@@ -7,6 +7,8 @@ import taichi as ti
 class Continuity:
     """``drho_i/dt = rho_i sum_j V_j v_ij . grad_i W_ij``, V_j = m / rho_j (docs/fluid.md (F-7))."""
 
+    one_step_back = False  # every integrator evaluates it at the current state
+
     def __init__(self, consts):
         self.mass = consts.mass
 
@@ -21,6 +23,8 @@ class DensityDiffusion:
     """delta-SPH (Molteni & Colagrossi 2009) with the hydrostatic correction of Fourtakas et
     al. (2019): ``+ delta h c sum_j 2 (rho_j - rho_i - rho^H_ji) (x_ji . grad_i W_ij) /
     (r^2 + eta^2) V_j``; delta [-] is ``method.delta_sph``, h the smoothing length [m]."""
+
+    one_step_back = False  # centred in the Verlet integrator too: its Robert-Asselin filter damps it
 
     def __init__(self, consts, params):
         self.mass = consts.mass

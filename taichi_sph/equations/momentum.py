@@ -8,6 +8,8 @@ class Pressure:
     """``-sum_j m (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij`` (docs/fluid.md (F-14)); p/rho^2 is taken once
     per element before the pair loop (``element``), after the equation of state."""
 
+    one_step_back = False  # every integrator evaluates it at the current state
+
     def __init__(self, consts, state, real):
         self.mass = consts.mass
         self.state = state
@@ -29,6 +31,8 @@ class MorrisViscosity:
     v_ij / (rho_i rho_j (r^2 + eta^2))``, one fluid, mu [Pa s] = ``fluid.viscosity``; divided
     by the operator's second moment on the initial lattice (``Constants.diffusion_scale``)."""
 
+    one_step_back = True  # the Verlet integrator evaluates it from v(n-1), rho(n-1) (taichi_sph.integrator)
+
     def __init__(self, consts, params):
         self.mass = consts.mass
         self.scale = consts.diffusion_scale
@@ -45,6 +49,8 @@ class ArtificialViscosity:
     """Monaghan (1992): ``-sum_j m Pi_ij grad_i W_ij``, ``Pi_ij = -alpha c mu_ij / rho_bar``,
     ``mu_ij = h v_ij . x_ij / (r^2 + eta^2)`` for approaching pairs; alpha [-] is
     ``method.artificial_viscosity``."""
+
+    one_step_back = True  # the Verlet integrator evaluates it from v(n-1), rho(n-1) (taichi_sph.integrator)
 
     def __init__(self, consts, params):
         self.mass = consts.mass

@@ -1,10 +1,13 @@
 """The weakly compressible scheme (docs/fluid.md): which terms a case needs, and the loops
 that evaluate them.
 
-Two neighbour loops per step (see :mod:`taichi_sph.integrator`): the density rate at the
-drift's midpoint, then the accelerations (and temperature rates) at its end, with the wall
-interaction (:mod:`taichi_sph.walls.interaction`) per element.  The loops run
-``for t in ti.static(terms)``, so every term is inlined into one fused loop body.
+The midpoint integrator (see :mod:`taichi_sph.integrator`) takes two neighbour loops per
+step: the density rate at the drift's midpoint, then the accelerations (and temperature
+rates) at its end, with the wall interaction (:mod:`taichi_sph.walls.interaction`) per
+element.  The Verlet integrator takes one: density rate, accelerations and temperature
+rates of the same state in one loop (``rates_loops``), each pair's geometry and kernel
+gradient computed once.  The loops run ``for t in ti.static(terms)``, so every term is
+inlined into one fused loop body.
 """
 
 import taichi as ti
@@ -39,6 +42,10 @@ class WeaklyCompressibleScheme:
         self.Pair = pair_type(consts.dim)
         vec = ti.types.vector(consts.dim, float)
         self.Rates = ti.types.struct(a=vec, q=float, **({"ap": vec} if self.renormalised else {}))
+        # the one-loop sums: the acceleration's and d = [drho (, C, grad C of the shifting)]
+        n_density = 2 + consts.dim if self.shifted else 1
+        self.AllRates = ti.types.struct(a=vec, q=float, d=ti.types.vector(n_density, float),
+                                        **({"ap": vec} if self.renormalised else {}))
         self.terms_for(consts, params, state, real)
 
     def terms_for(self, consts, params, state, real):
@@ -94,30 +101,83 @@ class WeaklyCompressibleScheme:
         """p from rho, then the acceleration (and temperature rate) of every live element
         and the wall loads."""
         st = self.state
-        for i in range(st.n_active[None]):
-            for t in ti.static(self.element_terms):
-                t.element(i)
-        if ti.static(self.has_walls):
-            self.walls.clear_loads()
+        self.element_loop()
         for i in range(st.n_active[None]):
             acc = self.Rates(a=ti.Vector.zero(float, self.consts.dim), q=0.0)
             if ti.static(self.renormalised):
                 acc.ap = ti.Vector.zero(float, self.consts.dim)
             self.grid.for_each_neighbor(i, st.x[i], st.x, self._force_pair, acc)
-            a = acc.a
-            heat = 0.0
-            if ti.static(self.has_walls):
-                w = self.walls.force_on(i)
-                a += w.force / self.consts.mass
-                heat = w.heat
-                if ti.static(self.renormalised):
-                    a += acc.ap + self.walls.renormalise(i, w, acc.ap)
-            for t in ti.static(self.body_terms):
-                a += t.element(i)
-            st.a[i] = a
-            if ti.static(self.consts.thermal):
-                # m c_p dT/dt = sum_j Q_ij + Q_wall; the pair terms are already per unit m c_p
-                st.dTdt[i] = acc.q + heat / (self.consts.mass * self.params.fluid[None].cp)
+            self.finish_element(i, acc, False)
+
+    @ti.func
+    def element_loop(self):
+        """The per-element terms (p from rho, p/rho^2) and cleared wall loads, before a force loop."""
+        for i in range(self.state.n_active[None]):
+            for t in ti.static(self.element_terms):
+                t.element(i)
+        if ti.static(self.has_walls):
+            self.walls.clear_loads()
+
+    @ti.func
+    def finish_element(self, i, acc: ti.template(), lagged: ti.template()):
+        """a_i (and dT_i/dt) from the pair sums `acc`, the walls (lagged: at v one step
+        back) and the body force."""
+        st = self.state
+        a = acc.a
+        heat = 0.0
+        if ti.static(self.has_walls):
+            v_i = st.v[i]
+            if ti.static(lagged):
+                v_i = st.v_prev[i]
+            w = self.walls.force_on(i, v_i)
+            a += w.force / self.consts.mass
+            heat = w.heat
+            if ti.static(self.renormalised):
+                a += acc.ap + self.walls.renormalise(i, w, acc.ap)
+        for t in ti.static(self.body_terms):
+            a += t.element(i)
+        st.a[i] = a
+        if ti.static(self.consts.thermal):
+            # m c_p dT/dt = sum_j Q_ij + Q_wall; the pair terms are already per unit m c_p
+            st.dTdt[i] = acc.q + heat / (self.consts.mass * self.params.fluid[None].cp)
+
+    # --- all rates in one loop (the Verlet integrator) ----------------------------------
+    @ti.func
+    def rates_loops(self):
+        """drho/dt, the acceleration (and temperature rate) of every live element at the
+        current x, v, rho, and the wall loads, in one neighbour loop."""
+        st = self.state
+        if ti.static(self.thin_walls.active):
+            for i in range(st.n_active[None]):
+                self.thin_walls.sample(i)
+        self.element_loop()
+        for i in range(st.n_active[None]):
+            acc = self.AllRates(a=ti.Vector.zero(float, self.consts.dim), q=0.0,
+                                d=ti.Vector.zero(float, 2 + self.consts.dim if ti.static(self.shifted) else 1))
+            if ti.static(self.renormalised):
+                acc.ap = ti.Vector.zero(float, self.consts.dim)
+            self.grid.for_each_neighbor(i, st.x[i], st.x, self._all_pair, acc)
+            st.drho[i] = acc.d[0]
+            if ti.static(self.shifted):
+                self.shifting.store(i, acc.d)
+            self.finish_element(i, acc, True)
+
+    @ti.func
+    def _all_pair(self, i, j, xij, r2, acc: ti.template()):
+        if r2 > self.consts.r_min2 and not self.thin_walls.crosses(i, j, xij):
+            st = self.state
+            pr = self.Pair(xij=xij, r2=r2, inv=1.0 / (r2 + self.consts.eta2), f=self.kernel.grad_factor(ti.sqrt(r2)),
+                           vij=st.v[i] - st.v[j], rho_i=st.rho[i], rho_j=st.rho[j])
+            # the viscous terms one step back: centred, the scheme's second solution would grow
+            lag = self.Pair(xij=xij, r2=r2, inv=pr.inv, f=pr.f, vij=st.v_prev[i] - st.v_prev[j],
+                            rho_i=st.rho_prev[i], rho_j=st.rho_prev[j])
+            drho = 0.0
+            for t in ti.static(self.density_terms):
+                drho += t.pair(i, j, lag if ti.static(t.one_step_back) else pr)
+            acc.d[0] += drho
+            self._momentum_and_heat(i, j, pr, lag, acc)
+            if ti.static(self.shifted):
+                self.shifting.pair(j, xij, r2, acc.d)
 
     @ti.func
     def _force_pair(self, i, j, xij, r2, acc: ti.template()):
@@ -125,19 +185,24 @@ class WeaklyCompressibleScheme:
             st = self.state
             pr = self.Pair(xij=xij, r2=r2, inv=1.0 / (r2 + self.consts.eta2), f=self.kernel.grad_factor(ti.sqrt(r2)),
                            vij=st.v[i] - st.v[j], rho_i=st.rho[i], rho_j=st.rho[j])
-            if ti.static(self.renormalised):  # the pressure part apart
-                acc.ap += self.momentum_terms[0].pair(i, j, pr)
-                a = ti.Vector.zero(float, self.consts.dim)
-                for t in ti.static(self.momentum_terms[1:]):
-                    a += t.pair(i, j, pr)
-                acc.a += a
-            else:
-                a = self.momentum_terms[0].pair(i, j, pr)
-                for t in ti.static(self.momentum_terms[1:]):
-                    a += t.pair(i, j, pr)
-                acc.a += a
-            if ti.static(len(self.heat_terms) > 0):
-                q = 0.0
-                for t in ti.static(self.heat_terms):
-                    q += t.pair(i, j, pr)
-                acc.q += q
+            self._momentum_and_heat(i, j, pr, pr, acc)
+
+    @ti.func
+    def _momentum_and_heat(self, i, j, pr, lag, acc: ti.template()):
+        """The momentum terms (those evaluated one step back of `lag`) and heat terms of pair pr into acc."""
+        if ti.static(self.renormalised):  # the pressure part apart
+            acc.ap += self.momentum_terms[0].pair(i, j, pr)
+            a = ti.Vector.zero(float, self.consts.dim)
+            for t in ti.static(self.momentum_terms[1:]):
+                a += t.pair(i, j, lag if ti.static(t.one_step_back) else pr)
+            acc.a += a
+        else:
+            a = self.momentum_terms[0].pair(i, j, pr)
+            for t in ti.static(self.momentum_terms[1:]):
+                a += t.pair(i, j, lag if ti.static(t.one_step_back) else pr)
+            acc.a += a
+        if ti.static(len(self.heat_terms) > 0):
+            q = 0.0
+            for t in ti.static(self.heat_terms):
+                q += t.pair(i, j, pr)
+            acc.q += q

@@ -42,15 +42,20 @@ assert set(QUICK) == set(VALIDATION_CASES)
 
 
 def verify_tasks(study_dir, quick: bool = True, arch: str = "auto", precision: str = "f32",
-                 cases=None, threads: int | None = None) -> list[RunTask]:
+                 cases=None, threads: int | None = None, overrides=()) -> list[RunTask]:
+    """overrides: ``section.key=value`` strings applied to every case after the quick ones."""
     study_dir = Path(study_dir).resolve()
     names = list(VALIDATION_CASES) if cases is None else list(cases)
     code = code_digest()
-    return [RunTask(name=n, case=str(CASES_DIR / f"{n}.toml"), overrides=list(QUICK[n]) if quick else [],
-                    run_dir=str(study_dir / "runs" / n), validate=True, plot=str(study_dir / "plots" / f"{n}.png"),
-                    arch=arch, precision=precision, threads=threads, code=code,
-                    inputs=inputs_digest(CASES_DIR / f"{n}.toml", QUICK[n] if quick else [], [CASES_DIR / "data"]))
-            for n in names]
+    tasks = []
+    for n in names:
+        keys = (list(QUICK[n]) if quick else []) + list(overrides)
+        tasks.append(RunTask(name=n, case=str(CASES_DIR / f"{n}.toml"), overrides=keys,
+                             run_dir=str(study_dir / "runs" / n), validate=True,
+                             plot=str(study_dir / "plots" / f"{n}.png"), arch=arch, precision=precision,
+                             threads=threads, code=code,
+                             inputs=inputs_digest(CASES_DIR / f"{n}.toml", keys, [CASES_DIR / "data"])))
+    return tasks
 
 
 def write_checks(study_dir, tasks, results) -> Path:
@@ -71,14 +76,17 @@ def write_checks(study_dir, tasks, results) -> Path:
 
 
 def run_verify(out, quick: bool = True, client=None, scheduler=None, workers=None, arch: str = "auto",
-               precision: str = "f32", progress=None, cases=None, threads: int | None = None) -> tuple[bool, list, Path]:
-    """Run the verification study into `out`; (every case passed, results, report path)."""
+               precision: str = "f32", progress=None, cases=None, threads: int | None = None,
+               overrides=()) -> tuple[bool, list, Path]:
+    """Run the verification study into `out`; (every case passed, results, report path).
+    overrides: ``section.key=value`` strings applied to every case (:func:`verify_tasks`)."""
     study_dir = Path(out)
     study_dir.mkdir(parents=True, exist_ok=True)
-    tasks = verify_tasks(study_dir, quick, arch, precision, cases, threads)
+    tasks = verify_tasks(study_dir, quick, arch, precision, cases, threads, overrides)
     mode = "quick" if quick else "full"
+    settings = f" with {', '.join(overrides)}" if overrides else ""
     meta = {"kind": "verify", "name": f"verify-{mode}", "keys": [], "collect": [], "case": str(CASES_DIR),
-            "title": f"taichi-sph verification ({mode})",
+            "title": f"taichi-sph verification ({mode}){settings}",
             "description": ("Coarser or shorter versions of the shipped validation cases (taichi-sph verify --quick)."
                             if quick else "The shipped validation cases at their resolution (taichi-sph verify "
                                           "--full).")}

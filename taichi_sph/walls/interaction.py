@@ -215,9 +215,10 @@ class WallInteraction:
         return mask
 
     @ti.func
-    def force_on(self, i):
-        """Wall force on element i [N] and wall heat into it [W] (a Result struct); adds the
-        reactions to the walls' loads and sets the element's y+."""
+    def force_on(self, i, v_i):
+        """Wall force on element i [N] moving at v_i [m/s] (the Verlet integrator: one step
+        back, so that the dashpot and the wall shear damp) and wall heat into it [W] (a Result
+        struct); adds the reactions to the walls' loads and sets the element's y+."""
         out = self.Result(force=ti.Vector.zero(float, self.dim), heat=0.0)
         if ti.static(self.renormalised):
             out.push = ti.Vector.zero(float, self.dim)
@@ -231,7 +232,7 @@ class WallInteraction:
             if ((mask >> surface) & 1) == 0:
                 continue
             w = self.walls.owner[surface]
-            c = self.contact(i, surface, self.state.v[i])
+            c = self.contact(i, surface, v_i)
             if ti.static(self.renormalised):
                 out.push += c.push
                 out.moment += c.moment
