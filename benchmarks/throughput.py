@@ -2,6 +2,7 @@
 
     python benchmarks/throughput.py                 # 2D and 3D, two resolutions each
     python benchmarks/throughput.py --dim 2 --steps 200 --profile
+    python benchmarks/throughput.py --set method.time_integrator=verlet   # one neighbour loop per step
 
 Prints particle count, steps, particle-steps/s, bytes per particle and the process's
 peak memory.  Asserts nothing: numbers for the closing notes, not a test.
@@ -23,12 +24,13 @@ RESOLUTIONS = {
 }
 
 
-def measure(case: Path, s0: float, steps: int, arch: str, profile: bool) -> dict:
+def measure(case: Path, s0: float, steps: int, arch: str, profile: bool, sets=()) -> dict:
     import taichi as ti
 
     from taichi_sph import Simulation
 
-    sim = Simulation.from_file(case, overrides=[f"method.element_size={s0}", "output.frames=false"], arch=arch)
+    sim = Simulation.from_file(case, overrides=[f"method.element_size={s0}", "output.frames=false", *sets],
+                               arch=arch)
     sim.step()  # compiles every kernel of a step
     ti.sync()
     if profile:
@@ -62,6 +64,8 @@ def main():
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--arch", default="cpu")
     ap.add_argument("--profile", action="store_true", help="Taichi kernel profiler (slows the run)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="a case setting for every run, e.g. method.time_integrator=verlet (repeatable)")
     args = ap.parse_args()
     if args.profile:
         from taichi_sph import backend
@@ -71,7 +75,7 @@ def main():
     for dim in args.dim or (2, 3):
         case, sizes = RESOLUTIONS[dim]
         for s0 in args.element_size or sizes:
-            r = measure(ROOT / case, s0, args.steps, args.arch, args.profile)
+            r = measure(ROOT / case, s0, args.steps, args.arch, args.profile, args.set)
             print(f"{Path(case).stem:<22}{s0:>9.4g}{r['particles']:>11d}{r['steps']:>7d}"
                   f"{r['particle_steps_per_s']:>12.3g}{r['bytes_per_particle']:>11d}{r['peak_rss_mib']:>10.0f}",
                   flush=True)
