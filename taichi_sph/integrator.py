@@ -14,7 +14,8 @@ and the time-step control.
 
 ``method.time_integrator = "verlet"`` takes one neighbour loop per step instead of two: the
 two-step Verlet scheme of DualSPHysics (Crespo et al. 2015, docs/fluid.md (F-22b)), every
-rate of a step evaluated at one state (x(n), v(n), rho(n)) after the previous step's update:
+rate of a step evaluated at one state (x(n), v(n), rho(n); the viscous terms and the wall
+forces' velocity at v(n-1), rho(n-1)) after the previous step's update:
 
     x(n+1)   = x(n) + dt v(n) + dt^2/2 a(n)
     v(n+1)   = v(n-1) + (dt(n-1) + dt) a(n),   rho(n+1) = rho(n-1) + (dt(n-1) + dt) drho/dt(n)
@@ -58,6 +59,7 @@ THERMAL_STEP_FACTOR = 0.1  # dt <= 0.1 rho c_p h^2 / k (docs/fluid.md (F-23))
 WALL_SHEAR_STEP_FACTOR = 1.0  # dt <= 1 / lambda, lambda = dF_t/dU / m of the stiffest wall shear contact
                               # (explicit damping is stable below 2 / lambda; half of that leaves room
                               # for the SPH viscous term acting on the same element)
+VERLET_SHEAR_SHARE = 0.5  # of WALL_SHEAR_STEP_FACTOR with the Verlet integrator
 STATIC_LIMITS = ("viscous", "wall_contact", "wall_shear", "thermal")  # limits fixed during a run
 
 
@@ -86,6 +88,9 @@ class Stepper:
             raise ValueError(f"integrator {integrator!r}: expected one of {INTEGRATORS}")
         self.verlet = integrator == "verlet"
         self.euler_interval = int(euler_interval)
+        # the Verlet step damps over dt(n-1) + dt with the shear one step back: a single
+        # damped mode is unstable from lambda dt ~ 1.04, so it keeps half the midpoint's margin
+        self.shear_factor = WALL_SHEAR_STEP_FACTOR * (VERLET_SHEAR_SHARE if self.verlet else 1.0)
         if self.verlet:
             self.verlet_steps = ti.field(ti.i32, ())  # Verlet steps since the last Euler step, or NO_HISTORY
             self.dt_prev = ti.field(real, ())  # the last step [s]
@@ -110,6 +115,11 @@ class Stepper:
         if self.verlet:
             return self._verlet_step(dt, time_step_factor, other_limit)
         return self._midpoint_step(dt, time_step_factor, other_limit)
+
+    def half_step(self) -> float:
+        """Half the last step [s] (the midpoint integrator's forces saw v - half_step a); 0
+        with the Verlet integrator, whose forces' velocity is the state's v_prev."""
+        return 0.0 if self.verlet else float(self.midpoint.half_dt[None])
 
     @ti.kernel
     def _midpoint_step(self, dt: float, time_step_factor: float, other_limit: float) -> float:
@@ -245,17 +255,20 @@ class Stepper:
                 dt = ti.min(dt, FORCE_STEP_FACTOR * ti.sqrt(h / self.max_accel[None]))
             if ti.static(self.shear_limited):
                 if self.walls.max_rate[None] > 0.0:
-                    dt = ti.min(dt, WALL_SHEAR_STEP_FACTOR / self.walls.max_rate[None])
+                    dt = ti.min(dt, self.shear_factor / self.walls.max_rate[None])
             dt = ti.min(dt, other_limit)
         self.dt_out[None] = dt
 
     def time_step_limits(self, time_step_factor, max_speed, max_accel, wall_configs) -> dict:
         """The individual limits [s] at the current parameters (:func:`time_step_limits`)."""
         p = self.params
-        return time_step_limits(self.consts, p.value("c"), p.value("mu"),
-                                p.value("cp") if self.consts.thermal else 0.0,
-                                p.value("k_heat") if self.consts.thermal else 0.0,
-                                time_step_factor, max_speed, max_accel, wall_configs)
+        lim = time_step_limits(self.consts, p.value("c"), p.value("mu"),
+                               p.value("cp") if self.consts.thermal else 0.0,
+                               p.value("k_heat") if self.consts.thermal else 0.0,
+                               time_step_factor, max_speed, max_accel, wall_configs)
+        if "wall_shear" in lim:
+            lim["wall_shear"] *= self.shear_factor / WALL_SHEAR_STEP_FACTOR
+        return lim
 
     def static_limit(self, time_step_factor, wall_configs) -> float:
         """The smallest of the limits that do not change during a run [s] (inf: none)."""

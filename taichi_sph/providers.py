@@ -9,7 +9,9 @@ bit for bit and reads out as it did.
   midpoint, which the next density predictor uses: re-evaluating it would change the run),
   p [Pa], T - T_ref [K] (thermal model), id;
 - ``stepper``: max|v| [m/s] and max|a| [m/s^2] of the last step, the largest |v| since the
-  start (summary's Mach number), the last step's dt_out and half step [s] (load maps);
+  start (summary's Mach number), the last step's dt_out and half step [s] (load maps); with
+  the Verlet integrator instead of the half step: the Verlet step count and the last step
+  [s], and in ``particles`` v(n-1), rho(n-1) and dT/dt, which its next update reads;
 - ``walls``: per wall the pose last sent to the device (rotation, translation, velocity
   field, torque reference point; a free body's state is in ``bodies``), the loads of the
   last step, the largest wall-shear rate [1/s] and each element's y+;
@@ -18,7 +20,7 @@ bit for bit and reads out as it did.
   the constraint reactions, whether it was released, and the contact loads on the walls.
 
 Not saved, because each step recomputes it before reading it: the neighbour grid, the
-midpoint densities, p/rho^2, dT/dt, the thin-wall samples.
+midpoint densities, p/rho^2, dT/dt (midpoint integrator), the thin-wall samples.
 """
 
 from __future__ import annotations

@@ -206,8 +206,9 @@ class Simulation:
     def evaluate(self) -> float:
         """Rates, pressures and wall loads at the current state (the step's kernel with
         dt = 0: nothing moves, but the elements are re-sorted into cell order and the next
-        step starts from these rates, e.g. after the velocities were set by hand); return the
-        next step [s]."""
+        step starts from these rates, e.g. after the velocities were set by hand, which with
+        the Verlet integrator needs this call: its centred step builds v from v(n-1)); return
+        the next step [s]."""
         self._check_alive()
         dt = self._kernel_step(0.0)
         if self.bodies:
@@ -413,7 +414,7 @@ class Simulation:
         probes [Pa] (their patches' mean push in the last step)."""
         values = self.probes.sample()
         if self.wall_probes is not None:
-            values.update(self.wall_probes.sample(self.time, float(self.stepper.midpoint.half_dt[None])))
+            values.update(self.wall_probes.sample(self.time, self.stepper.half_step()))
         return values
 
     def probe_columns(self) -> list[str]:
@@ -468,7 +469,7 @@ class Simulation:
         face area; 2D: over the segment length), ``shear`` (F, D) [Pa] (tangential
         traction, zero with free slip), ``force`` (F, D) [N] (2D: N/m) and ``contacts``.
         Each contact goes to the face nearest its contact point."""
-        return self.walls.load_maps(self.time, float(self.stepper.midpoint.half_dt[None]), self.warnings)
+        return self.walls.load_maps(self.time, self.stepper.half_step(), self.warnings)
 
     def wall_stiffness(self, name: str) -> float:
         """K of eq. (2-50) at the reference density [N/m (3D), N/m per m (2D)]."""

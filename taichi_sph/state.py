@@ -50,8 +50,9 @@ class ParticleState:
         self.p = ti.field(real, capacity)
         self.n_active = ti.field(ti.i32, ())
         self.thermal = bool(thermal)
-        # fields carried through a reorder; p is recomputed from rho after each sort, dTdt
-        # is used in the step that computes it
+        # fields carried through a reorder; p is recomputed from rho after each sort; dTdt is
+        # used before the next sort (midpoint: in the step that computes it; Verlet: by the
+        # next step's update, which runs before its sort)
         self.vector_fields = [self.x, self.v, self.a]
         self.scalar_fields = [self.rho, self.drho]
         if self.thermal:

@@ -14,6 +14,7 @@ from taichi_sph.integrator import NO_HISTORY, ROBERT_ASSELIN
 
 DT = 2e-4  # s, fixed
 INTERVAL = 4  # verlet_euler_interval of the tests
+STEPS_TAKEN = [DT, 0.5 * DT, DT, 0.8 * DT, DT, DT, 0.6 * DT, DT]  # s: unequal, so that dt(n-1) + dt != 2 dt
 
 
 def verlet_case(**method) -> dict:
@@ -42,18 +43,20 @@ def test_the_steps_follow_their_equations(sim):
     sim.reset()
     assert sim.stepper.verlet_steps[None] == NO_HISTORY
     kinds = []
-    for n in range(2 * INTERVAL):
+    dt_prev = 0.0
+    for n, dt in enumerate(STEPS_TAKEN):
         before = by_id(sim)
-        sim.step()
+        assert sim.step(max_dt=dt) == dt
         after = by_id(sim)
         euler = sim.stepper.verlet_steps[None] == 0
         kinds.append("E" if euler else "V")
         b = before
-        np.testing.assert_allclose(after["x"], b["x"] + DT * b["v"] + 0.5 * DT * DT * b["a"], rtol=0, atol=2e-7)
+        np.testing.assert_allclose(after["x"], b["x"] + dt * b["v"] + 0.5 * dt * dt * b["a"], rtol=0, atol=2e-7)
         if euler:
-            v, rho = b["v"] + DT * b["a"], b["rho"] + DT * b["drho"]
-        else:
-            v, rho = b["v_prev"] + 2 * DT * b["a"], b["rho_prev"] + 2 * DT * b["drho"]
+            v, rho = b["v"] + dt * b["a"], b["rho"] + dt * b["drho"]
+        else:  # t(n+1) - t(n-1) = dt(n-1) + dt
+            v, rho = b["v_prev"] + (dt_prev + dt) * b["a"], b["rho_prev"] + (dt_prev + dt) * b["drho"]
+        dt_prev = dt
         np.testing.assert_allclose(after["v"], v, rtol=0, atol=2e-6)
         np.testing.assert_allclose(after["rho"], rho, rtol=1e-6, atol=0)
         if euler:
@@ -188,3 +191,19 @@ def test_info_counts_the_history(tmp_path):
     n = sim.n_particles
     per_element = sum(a.nbytes for k, a in arrays.items() if k.startswith("particles/") and a.ndim >= 1 and len(a) == n)
     assert per_element == checkpoint.bytes_per_element(2, False, False, 4, history=True) * n
+
+
+def test_the_wall_outputs_see_the_forces_velocity():
+    """The load maps and wall probes re-evaluate the contacts after a step with the velocity
+    the step's wall forces saw (v one step back): the maps sum to the wall's load."""
+    raw = verlet_case()
+    raw["walls"][0].update(boundary_type="no_slip_laminar", damping_factor=0.5)  # the dashpot: v matters
+    raw["output"] = {"wall_loads": True}
+    raw["wall_probes"] = [{"name": "floor", "wall": "tank", "position": [0.05, 0.0]}]
+    sim = Simulation.from_dict(raw, arch="cpu")
+    for _ in range(12):
+        sim.step()
+    load = np.asarray(sim.wall_forces()["tank"], float)
+    maps = sim.wall_load_maps()["tank"]
+    np.testing.assert_allclose(maps["force"].sum(axis=0), load, rtol=1e-5, atol=1e-6 * np.abs(load).max())
+    assert np.isfinite(sim.probe_values()["floor"]) and sim.probe_values()["floor"] > 0.0

@@ -21,12 +21,15 @@ class ContactSnapshot:
     @ti.kernel
     def take(self, half_dt: float) -> ti.i32:
         """Store the contacts; return how many there were.  half_dt [s]: half the last step
-        (the step's forces saw v(n+1/2) = v(n+1) - dt/2 a(n+1))."""
+        (the step's forces saw v(n+1/2) = v(n+1) - dt/2 a(n+1); with the Verlet integrator's
+        history they saw v(n-1), the state's v_prev)."""
         self.count[None] = 0
         st = self.state
         walls = self.interaction.walls
         for i in range(st.n_active[None]):
             v_half = st.v[i] - half_dt * st.a[i]
+            if ti.static(st.history):
+                v_half = st.v_prev[i]
             for surface in range(walls.n_surfaces):
                 c = self.interaction.contact(i, surface, v_half)
                 if c.touching or c.sheared or c.force.norm_sqr() > 0.0:

@@ -172,6 +172,8 @@ class WallProbeSet:
                     near = 1
             if near:
                 v_half = st.v[i] - half_dt * st.a[i]
+                if ti.static(st.history):  # the Verlet integrator's forces saw v(n-1)
+                    v_half = st.v_prev[i]
                 for surface in range(walls.n_surfaces):
                     w = walls.owner[surface]
                     c = self.interaction.contact(i, surface, v_half)
@@ -187,7 +189,7 @@ class WallProbeSet:
 
     def sample(self, t: float, half_dt: float) -> dict:
         """{probe name: pressure on its patch [Pa]} at time t [s] (the state's last step, whose
-        forces saw v - half_dt a)."""
+        forces saw v - half_dt a, or v_prev with the Verlet integrator)."""
         if not self.n:
             return {}
         poses = self.walls_host.current_poses() or self.walls_host.poses(t)
