@@ -124,34 +124,38 @@ class Stepper:
     @ti.kernel
     def _midpoint_step(self, dt: float, time_step_factor: float, other_limit: float) -> float:
         self.kick_drift_loop(dt)
-        self.grid.bin_loop(self.state.x, self.state.n_active)
-        self.grid.scan_loop(self.state.n_active)
-        self.state.permute_loops(self.grid.dest, self.grid.n_kept)
+        self.resort_loops()
         self.predict_density_loop(dt)
         self.scheme.density_rate_loop()
         self.drift_density_loop(dt)
         self.scheme.acceleration_loops()
         self.kick_loop(dt)
-        if ti.static(self.scheme.shifted):
-            self.scheme.shifting.shift_loop(dt)
-        self.time_step_loop(time_step_factor, other_limit)
-        if self.state.n_active[None] == 0:
-            self.dt_out[None] = NO_PARTICLES
+        self.end_of_step_loops(dt, time_step_factor, other_limit)
         return self.dt_out[None]
 
     @ti.kernel
     def _verlet_step(self, dt: float, time_step_factor: float, other_limit: float) -> float:
         self.verlet_update_loop(dt)
+        self.resort_loops()
+        self.scheme.rates_loops()
+        self.end_of_step_loops(dt, time_step_factor, other_limit)
+        return self.dt_out[None]
+
+    @ti.func
+    def resort_loops(self):
+        """The neighbour grid rebuilt and the elements reordered by cell (those outside dropped)."""
         self.grid.bin_loop(self.state.x, self.state.n_active)
         self.grid.scan_loop(self.state.n_active)
         self.state.permute_loops(self.grid.dest, self.grid.n_kept)
-        self.scheme.rates_loops()
+
+    @ti.func
+    def end_of_step_loops(self, dt, time_step_factor, other_limit):
+        """The shifting (if on), then the next step into dt_out (NO_PARTICLES when none is left)."""
         if ti.static(self.scheme.shifted):
             self.scheme.shifting.shift_loop(dt)
         self.time_step_loop(time_step_factor, other_limit)
         if self.state.n_active[None] == 0:
             self.dt_out[None] = NO_PARTICLES
-        return self.dt_out[None]
 
     @ti.kernel
     def next_time_step(self, time_step_factor: float, other_limit: float) -> float:
@@ -262,13 +266,10 @@ class Stepper:
     def time_step_limits(self, time_step_factor, max_speed, max_accel, wall_configs) -> dict:
         """The individual limits [s] at the current parameters (:func:`time_step_limits`)."""
         p = self.params
-        lim = time_step_limits(self.consts, p.value("c"), p.value("mu"),
-                               p.value("cp") if self.consts.thermal else 0.0,
-                               p.value("k_heat") if self.consts.thermal else 0.0,
-                               time_step_factor, max_speed, max_accel, wall_configs)
-        if "wall_shear" in lim:
-            lim["wall_shear"] *= self.shear_factor / WALL_SHEAR_STEP_FACTOR
-        return lim
+        return time_step_limits(self.consts, p.value("c"), p.value("mu"),
+                                p.value("cp") if self.consts.thermal else 0.0,
+                                p.value("k_heat") if self.consts.thermal else 0.0,
+                                time_step_factor, max_speed, max_accel, wall_configs, self.shear_factor)
 
     def static_limit(self, time_step_factor, wall_configs) -> float:
         """The smallest of the limits that do not change during a run [s] (inf: none)."""
@@ -286,7 +287,8 @@ def contact_omega(consts, c, wall_configs) -> float:
     return best
 
 
-def time_step_limits(consts, c, mu, cp, k_heat, time_step_factor, max_speed, max_accel, wall_configs) -> dict:
+def time_step_limits(consts, c, mu, cp, k_heat, time_step_factor, max_speed, max_accel, wall_configs,
+                     shear_factor: float = WALL_SHEAR_STEP_FACTOR) -> dict:
     """The individual limits [s] (docs/fluid.md (F-23)) for sound speed c [m/s], viscosity mu [Pa s],
     c_p [J/(kg K)] and k [W/(m K)] (read only with the thermal model), the given max |v|
     [m/s] and max |a| [m/s^2].  Host only: ``taichi-sph info`` calls it before Taichi starts."""
@@ -305,5 +307,5 @@ def time_step_limits(consts, c, mu, cp, k_heat, time_step_factor, max_speed, max
               if WALL_LAWS[wc.boundary_type].floor_shear_limit]
     if floors and mu > 0:
         # the laminar wall shear at d = d_min: lambda = mu A / (d_min m) = nu / (d_min s0)
-        lim["wall_shear"] = WALL_SHEAR_STEP_FACTOR * min(floors) * cs.element_size * cs.rho0 / mu
+        lim["wall_shear"] = shear_factor * min(floors) * cs.element_size * cs.rho0 / mu
     return lim

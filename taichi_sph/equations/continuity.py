@@ -1,4 +1,5 @@
-"""Density rate terms drho_i/dt [kg/(m^3 s)], evaluated at the drift's midpoint."""
+"""Density rate terms drho_i/dt [kg/(m^3 s)], evaluated at the drift's midpoint (midpoint
+integrator) or at the current state (Verlet integrator, taichi_sph.integrator)."""
 
 import taichi as ti
 

@@ -43,8 +43,8 @@ class WeaklyCompressibleScheme:
         vec = ti.types.vector(consts.dim, float)
         self.Rates = ti.types.struct(a=vec, q=float, **({"ap": vec} if self.renormalised else {}))
         # the one-loop sums: the acceleration's and d = [drho (, C, grad C of the shifting)]
-        n_density = 2 + consts.dim if self.shifted else 1
-        self.AllRates = ti.types.struct(a=vec, q=float, d=ti.types.vector(n_density, float),
+        self.n_density = 2 + consts.dim if self.shifted else 1
+        self.AllRates = ti.types.struct(a=vec, q=float, d=ti.types.vector(self.n_density, float),
                                         **({"ap": vec} if self.renormalised else {}))
         self.terms_for(consts, params, state, real)
 
@@ -127,7 +127,7 @@ class WeaklyCompressibleScheme:
         heat = 0.0
         if ti.static(self.has_walls):
             v_i = st.v[i]
-            if ti.static(lagged):
+            if ti.static(lagged):  # (a static if scopes what it assigns: v_i is set before it)
                 v_i = st.v_prev[i]
             w = self.walls.force_on(i, v_i)
             a += w.force / self.consts.mass
@@ -153,7 +153,7 @@ class WeaklyCompressibleScheme:
         self.element_loop()
         for i in range(st.n_active[None]):
             acc = self.AllRates(a=ti.Vector.zero(float, self.consts.dim), q=0.0,
-                                d=ti.Vector.zero(float, 2 + self.consts.dim if ti.static(self.shifted) else 1))
+                                d=ti.Vector.zero(float, self.n_density))
             if ti.static(self.renormalised):
                 acc.ap = ti.Vector.zero(float, self.consts.dim)
             self.grid.for_each_neighbor(i, st.x[i], st.x, self._all_pair, acc)
@@ -166,8 +166,7 @@ class WeaklyCompressibleScheme:
     def _all_pair(self, i, j, xij, r2, acc: ti.template()):
         if r2 > self.consts.r_min2 and not self.thin_walls.crosses(i, j, xij):
             st = self.state
-            pr = self.Pair(xij=xij, r2=r2, inv=1.0 / (r2 + self.consts.eta2), f=self.kernel.grad_factor(ti.sqrt(r2)),
-                           vij=st.v[i] - st.v[j], rho_i=st.rho[i], rho_j=st.rho[j])
+            pr = self._pair_now(i, j, xij, r2)
             # the viscous terms one step back: centred, the scheme's second solution would grow
             lag = self.Pair(xij=xij, r2=r2, inv=pr.inv, f=pr.f, vij=st.v_prev[i] - st.v_prev[j],
                             rho_i=st.rho_prev[i], rho_j=st.rho_prev[j])
@@ -182,10 +181,15 @@ class WeaklyCompressibleScheme:
     @ti.func
     def _force_pair(self, i, j, xij, r2, acc: ti.template()):
         if r2 > self.consts.r_min2 and not self.thin_walls.crosses(i, j, xij):
-            st = self.state
-            pr = self.Pair(xij=xij, r2=r2, inv=1.0 / (r2 + self.consts.eta2), f=self.kernel.grad_factor(ti.sqrt(r2)),
-                           vij=st.v[i] - st.v[j], rho_i=st.rho[i], rho_j=st.rho[j])
+            pr = self._pair_now(i, j, xij, r2)
             self._momentum_and_heat(i, j, pr, pr, acc)
+
+    @ti.func
+    def _pair_now(self, i, j, xij, r2):
+        """The pair at the end-of-step state (x, v, rho)."""
+        st = self.state
+        return self.Pair(xij=xij, r2=r2, inv=1.0 / (r2 + self.consts.eta2), f=self.kernel.grad_factor(ti.sqrt(r2)),
+                         vij=st.v[i] - st.v[j], rho_i=st.rho[i], rho_j=st.rho[j])
 
     @ti.func
     def _momentum_and_heat(self, i, j, pr, lag, acc: ti.template()):
