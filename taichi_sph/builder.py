@@ -18,6 +18,8 @@ from .equations.shifting import ParticleShifting
 from .integrator import Midpoint, Stepper
 from .kernels import SmoothingKernel
 from .neighbors import CellGrid
+from .openings.patches import patches_of, state_capacity, with_buffers
+from .openings.zones import OpenBoundaries
 from .parameters import Constants, Parameters
 from .plan import constants_of, prepared_walls
 from .probes import ProbeSet
@@ -39,12 +41,14 @@ SNAPSHOT_CONTACTS_PER_ELEMENT = 3  # room for wall-load contacts: an element in 
 @dataclass
 class InitialState:
     """The seeded elements (numpy, SI): positions (N, D) [m], velocities (N, D) [m/s],
-    densities (N,) [kg/m^3], temperatures (N,) [K] or None."""
+    densities (N,) [kg/m^3], temperatures (N,) [K] or None, zones (N,) (FLUID or the open
+    boundary whose buffer holds the element) or None without open boundaries."""
 
     x: np.ndarray
     v: np.ndarray
     rho: np.ndarray
     temperature: np.ndarray | None
+    zone: np.ndarray | None = None
 
 
 @dataclass
@@ -65,6 +69,8 @@ class Parts:
     initial: InitialState
     reach: float  # [m] contact range the wall grids were built for
     warnings: list
+    openings: OpenBoundaries | None = None
+    patches: list | None = None  # the open boundaries' taichi_sph.openings.patches.Patch
 
 
 def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
@@ -78,11 +84,15 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
     real = backend.real_dtype()
     voxelise_walls(geometry, reach, cache_dir=wall_cache)
     x0, v0, rho0, temp0 = seed(cfg, geometry, warnings)
-    n = len(x0)
+    patches = patches_of(cfg)
+    zone0 = None
+    if patches:
+        x0, v0, rho0, temp0, zone0 = with_buffers(cfg, patches, x0, v0, rho0, temp0, warnings)
+    n = state_capacity(cfg, patches, len(x0), zone0)
     consts = constants_of(cfg, kernel)
     thermal = consts.thermal
     verlet = cfg.method.time_integrator == "verlet"
-    state = ParticleState(dim, n, real, thermal=thermal, history=verlet)
+    state = ParticleState(dim, n, real, thermal=thermal, history=verlet, zoned=bool(patches))
     # on the CPU a stable (serial) binning pass costs ~2 % and makes runs repeatable
     grid = CellGrid(dim, cfg.domain.min, cfg.domain.max, kernel.radius, cfg.domain.periodic, n,
                     stable=arch_name in ("x64", "arm64"))
@@ -116,14 +126,18 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
         shifting = ParticleShifting(consts, state, grid, kernel, interaction, cfg.method.particle_shifting, real)
     scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction,
                           **({"shifting": shifting} if shifting is not None else {}))
+    openings = None
+    if patches:
+        openings = OpenBoundaries(consts, params, state, grid, kernel, scheme.eos, patches, cfg, real)
     stepper = Stepper(consts, params, state, grid, scheme, midpoint, real, interaction,
-                      integrator=cfg.method.time_integrator, euler_interval=cfg.method.verlet_euler_interval)
+                      integrator=cfg.method.time_integrator, euler_interval=cfg.method.verlet_euler_interval,
+                      openings=openings)
     probes = ProbeSet(dim, cfg.probes, state, grid, kernel, consts.mass, real, t_ref=consts.t_ref)
     gauges = _wall_probes(cfg, walls, interaction, state, consts.element_size, real)
-    initial = InitialState(x0, v0, rho0, temp0 if thermal else None)
+    initial = InitialState(x0, v0, rho0, temp0 if thermal else None, zone0)
     return Parts(backend=arch_name, consts=consts, params=params, kernel=kernel, state=state, grid=grid,
                  walls=walls, scheme=scheme, stepper=stepper, probes=probes, wall_probes=gauges, initial=initial,
-                 reach=reach, warnings=warnings)
+                 reach=reach, warnings=warnings, openings=openings, patches=patches)
 
 
 def _wall_probes(cfg, walls, interaction, state, s0, real) -> WallProbeSet | None:

@@ -258,8 +258,16 @@ def format_info(info: dict, end_time: float) -> str:
     thermal = d.pop("thermal")
     if thermal is not None:
         rows.append(("thermal", f"Pr = {thermal['prandtl']:.4g}, alpha = {thermal['diffusivity_m2_s']:.4g} m2/s"))
+    ob = d.pop("open_boundaries", None)
+    if ob is not None:
+        rows.append(("capacity", f"{ob['capacity']} elements ({ob['capacity_source']})"))
+        for name, b in ob["boundaries"].items():
+            area = f"{b['area']:.4g} {'m' if per_depth else 'm2'}"
+            rows.append((f"{b['kind']} {name}", f"{b['shape']}, {area}, buffer of {b['lattice_points']} x "
+                                                f"{b['layers']} elements, {b['buffer_length_m']:.4g} m deep"))
     mem = d.pop("memory_bytes")
-    rows.append(("memory", f"particles {_bytes(mem['particles'])} ({mem['per_particle']} B each), "
+    held = "" if ob is None else f" for {ob['capacity']}"
+    rows.append(("memory", f"particles{held} {_bytes(mem['particles'])} ({mem['per_particle']} B each), "
                            f"cells {_bytes(mem['cells'])}, walls {_bytes(mem['walls'])}"))
     est = d.pop("output", None)
     if est is not None:
@@ -282,6 +290,9 @@ def format_summary(summary: dict, out_dir) -> str:
         ("simulated", f"{s['simulated_time_s']:.6g} s in {s['steps']} steps"),
         ("particles", f"{s['particles']} -> {s['particles_final']} ({s['particles_lost']} lost, "
                       f"mass change {s['mass_change']:.3g})"),
+        *([("open bounds", f"mass in {s['mass_in_kg']:.6g} kg, out {s['mass_out_kg']:.6g} kg, fluid mass change "
+                           f"{s['fluid_mass_change_kg']:.6g} kg, balance error {s['mass_balance_error']:.3g}")]
+          if "mass_in_kg" in s else []),
         ("wall clock", f"{s['wall_clock_s']:.3g} s"
                        + ("" if rate is None else f", {rate:.3g} particle-steps/s after the first step")),
         ("output", f"{out_dir} ({s['frames']} frames)"),
@@ -491,7 +502,7 @@ def _gui(sim, field: str, out: Path, quiet: bool = False) -> int:
         return 2
     if not quiet:
         print(f"viewer: {result['stopped']}: {result['message']} ({result['frames']} frames, {result['steps']} steps)")
-    if result["stopped"] in ("nan", "all_particles_lost", "body_left_domain", "interrupted"):
+    if result["stopped"] in ("nan", "all_particles_lost", "body_left_domain", "capacity_full", "interrupted"):
         _error(f"run stopped ({result['stopped']}): {result['message']}")
         return 1
     return 0

@@ -109,6 +109,16 @@ class _Checker(Checker):
             if not isinstance(v, list) or len(v) != dim or not all(isinstance(c, bool) for c in v):
                 self.fail(where, f"a list of {dim} booleans", v)
             return tuple(v)
+        if kind == "pair":
+            if not isinstance(v, list) or len(v) != 2 or not all(self._is_number(c) and c > 0 for c in v):
+                self.fail(where, f"a list of 2 numbers > 0 [{key.unit}]", v)
+            return tuple(float(c) for c in v)
+        if kind == "table2":
+            ok = isinstance(v, list) and len(v) >= 1 and all(
+                isinstance(r, list) and len(r) == 2 and all(self._is_number(c) for c in r) for r in v)
+            if not ok or any(b[0] <= a[0] for a, b in zip(v, v[1:])):
+                self.fail(where, f"a list of [t, value] pairs [{key.unit}] with increasing t", v)
+            return tuple((float(a), float(b)) for a, b in v)
         if kind == "points":
             ok = isinstance(v, list) and all(
                 isinstance(p, list) and len(p) == dim and all(self._is_number(c) for c in p) for p in v)
@@ -121,12 +131,17 @@ class _Checker(Checker):
         where0 = _where(section, index, item if isinstance(item, dict) else None, None)
         if not isinstance(item, dict):
             self.fail(where0, "a table of keys", item)
-        shape = item.get("shape") if section.name == "walls" else None
-        if shape in ("polygon", "polyline") and dim != 2:
+        shape_key = section.key("shape")
+        shape = item.get("shape") if shape_key is not None else None
+        walls = section.name == "walls"
+        if walls and shape in ("polygon", "polyline") and dim != 2:
             self.fail(_where(section, index, item, "shape"), "a shape that exists in 3D (polygons and polylines are 2D)", shape)
-        if shape == "cylinder" and dim != 3:
+        if walls and shape == "cylinder" and dim != 3:
             self.fail(_where(section, index, item, "shape"), "a 2D shape (a cylinder is 3D; use 'sphere' for a circle)",
                       shape)
+        if not walls and shape in getattr(shape_key, "choices", ()) and (shape == "segment") != (dim == 2):
+            self.fail(_where(section, index, item, "shape"), "'segment' in 2D" if dim == 2 else
+                      "'disc', 'rectangle' or 'polygon' in 3D", shape)
         out = {}
         for name in item:
             key = section.key(name)
@@ -134,7 +149,7 @@ class _Checker(Checker):
                 known = [k.name for k in section.keys]
                 self.error(_where(section, index, item, name),
                            f"no such key{did_you_mean(name, known)} (known keys: {', '.join(known)})")
-            if key.shapes and shape in SECTION_BY_NAME["walls"].key("shape").choices and shape not in key.shapes:
+            if key.shapes and shape in shape_key.choices and shape not in key.shapes:
                 self.fail(_where(section, index, item, name),
                           f"a key that applies to shape '{shape}' (this one is for {', '.join(key.shapes)})",
                           show_got=False)
@@ -406,6 +421,10 @@ def _cross_check(chk: _Checker, v: dict, dim: int, base_dir: Path) -> None:
                      f"{did_you_mean(g.wall, wall_names)}", g.wall)
         gauges.append(_replace(g, radius=g.radius or radius))
     v["wall_probes"] = tuple(gauges)
+
+    from .openings.patches import check_open_boundaries
+
+    check_open_boundaries(chk, v, dim)
 
 
 def _replace(obj, **changes):

@@ -54,6 +54,11 @@ class BodyLeftDomain(SimulationError):
     stopped = "body_left_domain"  # summary.json's "stopped"
 
 
+class CapacityFull(SimulationError):
+    """An inlet found no room for a new element: the element capacity is full (files kept)."""
+    stopped = "capacity_full"  # summary.json's "stopped"
+
+
 class CheckpointError(ValueError):
     """A checkpoint that cannot be used (missing, corrupt, of another build); names the file."""
 

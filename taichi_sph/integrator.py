@@ -50,6 +50,7 @@ from .walls.law_registry import WALL_LAWS
 
 NO_PARTICLES = -2.0  # returned instead of a time step when every element has left
 NOT_FINITE = -1.0  # returned when an element has a non-finite velocity, acceleration or density
+CAPACITY_FULL = -3.0  # returned when an inlet could not seed an element (the capacity is full)
 FINITE_BOUND = 1e30  # |v|, |a|, rho at or above this count as non-finite
 CONTACT_DENSITY_MARGIN = 1.05  # K of the time-step limit taken at 1.05 rho0
 CONTACT_STEP_FACTOR = 0.5  # dt <= 0.5 / (omega (1 + f_d)), omega = sqrt(K/m) of the wall spring
@@ -79,11 +80,12 @@ NO_HISTORY = -1  # Stepper.verlet_steps after a build, reset or evaluation: the 
 @ti.data_oriented
 class Stepper:
     def __init__(self, consts, params, state, grid, scheme, midpoint, real, walls=None,
-                 integrator: str = "midpoint", euler_interval: int = 40):
+                 integrator: str = "midpoint", euler_interval: int = 40, openings=None):
         """scheme: the fluid's loops (:mod:`.equations.scheme`); midpoint: the midpoint
         integrator's :class:`Midpoint` (None with "verlet"); walls: the wall interaction or
         None (its stiffest shear contact bounds the step); integrator: one of INTEGRATORS;
-        euler_interval: the Verlet scheme's every how many steps an Euler step."""
+        euler_interval: the Verlet scheme's every how many steps an Euler step; openings:
+        the open boundaries (:class:`taichi_sph.openings.zones.OpenBoundaries`) or None."""
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator {integrator!r}: expected one of {INTEGRATORS}")
         self.verlet = integrator == "verlet"
@@ -102,6 +104,8 @@ class Stepper:
         self.scheme = scheme
         self.midpoint = midpoint
         self.walls = walls
+        self.openings = openings
+        self.has_openings = openings is not None
         self.shear_limited = walls is not None and walls.no_slip
         self.max_speed = ti.field(real, ())
         self.max_accel = ti.field(real, ())
@@ -150,12 +154,18 @@ class Stepper:
 
     @ti.func
     def end_of_step_loops(self, dt, time_step_factor, other_limit):
-        """The shifting (if on), then the next step into dt_out (NO_PARTICLES when none is left)."""
+        """The shifting (if on), the open boundaries' pass (if any), then the next step into
+        dt_out (NO_PARTICLES when none is left, CAPACITY_FULL when an inlet found no room)."""
         if ti.static(self.scheme.shifted):
             self.scheme.shifting.shift_loop(dt)
+        if ti.static(self.has_openings):
+            self.openings.update_loops()
         self.time_step_loop(time_step_factor, other_limit)
         if self.state.n_active[None] == 0:
             self.dt_out[None] = NO_PARTICLES
+        if ti.static(self.has_openings):
+            if self.openings.overflow[None] > 0:
+                self.dt_out[None] = CAPACITY_FULL
 
     @ti.kernel
     def next_time_step(self, time_step_factor: float, other_limit: float) -> float:

@@ -14,6 +14,10 @@
     DIR/geometry/<wall>.vtp         each wall's surface in its own frame (pose at t = 0 not applied)
     DIR/geometry/walls.json         the walls: name, file, fluid side, closed container or not, moving
     DIR/wall_poses.csv              per frame: frame, time, per wall rotation (3x3) and translation
+    DIR/boundaries.csv              with inlets or outlets: time, per open boundary mass flow
+                                    [kg/s], volume flow [m3/s], elements through it, enthalpy
+                                    flow [W] (thermal model)     every history interval
+    DIR/geometry/open_<name>.vtp    each inlet's and outlet's edge; geometry/open_boundaries.json
     DIR/summary.json                how the run went: "running" while it runs (a killed run
                                     leaves it so), then why it stopped (also on failure)
     DIR/checkpoints/                the run's checkpoints (taichi_sph.checkpoint; the runner's)
@@ -118,15 +122,16 @@ def write_vtp(path, points: np.ndarray, point_data: dict) -> None:
     _write_polydata(path, points, {"Verts": n}, verts, f"<PointData>{arrays}</PointData>")
 
 
-def frame_bytes(n: int, real_bytes: int, extra_float64: int = 0) -> int:
+def frame_bytes(n: int, real_bytes: int, extra_float64: int = 0, extra_int32: int = 1) -> int:
     """Size of a frame of :func:`write_vtp` [bytes] for n elements (host only, for the
     estimate of ``taichi-sph info``): points, velocity, pressure, density in the real type,
-    `extra_float64` more float64 scalars (temperature, y_plus), vertex cells; base64."""
+    `extra_float64` more float64 scalars (temperature, y_plus), `extra_int32` int32 arrays
+    (id, and zone with open boundaries), vertex cells; base64."""
 
     def array(raw: int) -> int:
         return 4 * ((4 + raw + 2) // 3) + 80  # base64 of the UInt32 count and the data, the tag
     reals = [3 * real_bytes, 3 * real_bytes, real_bytes, real_bytes]
-    return (sum(array(n * b) for b in reals) + extra_float64 * array(8 * n) + 2 * array(4 * n)
+    return (sum(array(n * b) for b in reals) + extra_float64 * array(8 * n) + (2 + extra_int32) * array(4 * n)
             + 300)  # the XML around them
 
 
@@ -150,6 +155,21 @@ def write_pvd(path, entries: list) -> None:
            '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
            f'  <Collection>\n{rows}  </Collection>\n</VTKFile>\n')
     atomic_write(Path(path), xml.encode("ascii"))
+
+
+BOUNDARY_QUANTITIES = ("mass_flow", "volume_flow", "elements")  # per open boundary in boundaries.csv
+
+
+def _mass_balance(sim) -> dict:
+    """summary.json's open-boundary keys [kg] (2D: per m depth): the mass in and out since
+    t = 0, the fluid's mass change, the mass lost elsewhere, and the balance error
+    (change - (in - out - lost)) over the mass that passed."""
+    m_in, m_out = sim.balance.mass_in_out()
+    change = sim.fluid_mass() - sim.mass * int(np.sum(sim._initial.zone < 0))
+    lost = sim.mass * sim.n_lost
+    passed = m_in + m_out
+    return {"mass_in_kg": m_in, "mass_out_kg": m_out, "fluid_mass_change_kg": change, "mass_lost_kg": lost,
+            "mass_balance_error": (change - (m_in - m_out - lost)) / passed if passed > 0 else 0.0}
 
 
 class RunRecorder:
@@ -177,7 +197,8 @@ class RunRecorder:
         self.load_frames: list[tuple[float, str, int]] = []
         if resume is None:
             self._remove(["frames/frame_*.vtp", "particles.pvd", "walls/*.vtp", "walls.pvd", "geometry/*.vtp",
-                          "geometry/walls.json", "wall_poses.csv", *_TEMPORARIES])
+                          "geometry/walls.json", "geometry/open_boundaries.json", "wall_poses.csv",
+                          "boundaries.csv", *_TEMPORARIES])
         else:
             self.frames = [(float(t), str(rel)) for t, rel in resume["frames"]]
             self.load_frames = [(float(t), str(rel), int(part)) for t, rel, part in resume["load_frames"]]
@@ -193,6 +214,8 @@ class RunRecorder:
         self._poses = None
         if sim.config.walls:
             self.write_geometry(sim, rows.get("wall_poses.csv") if resume is not None else None)
+        else:
+            self.write_open_boundaries(sim)
 
         self.probe_columns = sim.probe_columns()
         self.walls = [w.name for w in sim.config.walls]
@@ -204,6 +227,12 @@ class RunRecorder:
                         + [f"{w}.{q}" for q in (self._bodies.columns(w) if self._bodies else [])]]
         self._probes = self._log("probes.csv", ["time"] + self.probe_columns, rows, resume is not None)
         self._walls = self._log("walls.csv", ["time"] + wall_columns, rows, resume is not None)
+        self._boundaries = None
+        if sim.patches:
+            quantities = BOUNDARY_QUANTITIES + (("enthalpy_flow",) if sim.thermal else ())
+            columns = ["time"] + [f"{p.name}.{q}" for p in sim.patches for q in quantities]
+            self._boundaries = self._log("boundaries.csv", columns, rows, resume is not None)
+            self._last_totals = (resume or {}).get("boundary_totals")  # [time, {name: totals}] of the last row
         if resume is not None:
             if self.frames_on:
                 write_pvd(self.out_dir / "particles.pvd", self.frames)
@@ -238,12 +267,16 @@ class RunRecorder:
         rows = {"probes.csv": self._probes.rows, "walls.csv": self._walls.rows}
         if self._poses is not None:
             rows["wall_poses.csv"] = self._poses.rows
-        return {"frames": [list(e) for e in self.frames], "load_frames": [list(e) for e in self.load_frames],
-                "rows": rows}
+        out = {"frames": [list(e) for e in self.frames], "load_frames": [list(e) for e in self.load_frames],
+               "rows": rows}
+        if self._boundaries is not None:
+            rows["boundaries.csv"] = self._boundaries.rows
+            out["boundary_totals"] = self._last_totals
+        return out
 
     def sync(self) -> None:
         """Force the CSV rows to the disk (before a checkpoint counts them)."""
-        for log in (self._probes, self._walls, self._poses):
+        for log in (self._probes, self._walls, self._poses, self._boundaries):
             if log is not None:
                 log.sync()
 
@@ -263,6 +296,7 @@ class RunRecorder:
             entries.append({"name": w.name, "file": rel, "shape": w.shape, "fluid_side": wg.side,
                             "closed_container": wg.side == "inside", "moving": w.motion is not None})
         atomic_write(geo / "walls.json", (json.dumps({"dimension": sim.dim, "walls": entries}, indent=2) + "\n").encode())
+        self.write_open_boundaries(sim)
         cols = ["frame", "time"] + [f"{w.name}.{c}" for w in sim.config.walls
                                     for c in [f"r{i}{j}" for i in range(3) for j in range(3)] + ["x", "y", "z"]]
         if pose_rows is None:
@@ -270,6 +304,23 @@ class RunRecorder:
         else:
             self._poses, notes = CsvLog.resume(self.out_dir / "wall_poses.csv", cols, pose_rows)
             self.warnings += notes
+
+    def write_open_boundaries(self, sim) -> None:
+        """``geometry/open_<name>.vtp`` (each patch's edge, line segments) and
+        ``geometry/open_boundaries.json`` ({"boundaries": [{"name", "kind", "file"}]}) for renderers."""
+        if not sim.patches:
+            return
+        from .openings.patches import INLET, outline
+
+        geo = self.out_dir / "geometry"
+        geo.mkdir(exist_ok=True)
+        entries = []
+        for p in sim.patches:
+            rel = f"geometry/open_{p.name}.vtp"
+            pts, segs = outline(p)
+            write_surface_vtp(self.out_dir / rel, pts, segs, {})
+            entries.append({"name": p.name, "kind": "inlet" if p.kind == INLET else "outlet", "file": rel})
+        atomic_write(geo / "open_boundaries.json", (json.dumps({"boundaries": entries}, indent=2) + "\n").encode())
 
     def _write_pose_row(self, sim, frame: int) -> None:
         rot, trans, _, _, _ = sim.wall_poses(sim.time)
@@ -294,6 +345,9 @@ class RunRecorder:
             return
         rel = f"frames/{FRAME_PATTERN.format(len(self.frames))}"
         data = frame_arrays(sim)  # velocity, pressure, density (+ temperature, y_plus): taichi_sph.fields
+        data["id"] = sim.ids()  # follows an element through the reordering (ParaView: select by id)
+        if sim.patches:
+            data["zone"] = sim.zones()  # -1 fluid, else the open boundary whose buffer holds it
         data.update(extra or {})
         write_vtp(self.out_dir / rel, sim.positions(), data)
         if self._poses is not None:
@@ -325,6 +379,25 @@ class RunRecorder:
             if self._bodies and w in self._bodies.by_name:
                 row += [fmt(x) for x in self._bodies.values(w)]
         self._walls.write_row(row)
+        if self._boundaries is not None:
+            self._write_boundaries(sim, t)
+
+    def _write_boundaries(self, sim, t: str) -> None:
+        """One row of ``boundaries.csv``: per open boundary the flows since the last row (the
+        first row: zero) and the elements through it since t = 0."""
+        totals = sim.boundary_totals()
+        last = self._last_totals
+        dt = sim.time - last[0] if last is not None else 0.0
+        row = [t]
+        for p in sim.patches:
+            now = totals[p.name]
+            before = last[1][p.name] if last is not None else now
+            rate = (lambda q: (now[q] - before[q]) / dt) if dt > 0 else (lambda q: 0.0)
+            row += [fmt(rate("mass")), fmt(rate("volume")), str(now["elements"])]
+            if sim.thermal:
+                row.append(fmt(rate("enthalpy")))
+        self._boundaries.write_row(row)
+        self._last_totals = [float(sim.time), totals]
 
     def write_summary(self, sim, stopped: str, message: str, wall_clock_s: float,
                       particle_steps_per_second: float | None, extra: dict | None = None) -> dict:
@@ -354,6 +427,7 @@ class RunRecorder:
             "stopped": stopped,
             "message": message,
             "frames": len(self.frames),
+            **(_mass_balance(sim) if sim.patches else {}),
             "backend": sim.backend,
             "precision": backend.precision(),
             **(extra or {}),
@@ -362,7 +436,8 @@ class RunRecorder:
         return summary
 
     def close(self) -> None:
-        for log in (getattr(self, "_probes", None), getattr(self, "_walls", None), self._poses):
+        for log in (getattr(self, "_probes", None), getattr(self, "_walls", None), self._poses,
+                    getattr(self, "_boundaries", None)):
             if log is not None:
                 log.close()
 

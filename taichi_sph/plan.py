@@ -24,6 +24,7 @@ from .errors import CaseError, WallInputError
 from .integrator import time_step_limits
 from .kernels import SmoothingKernel
 from .neighbors import GRID_BYTES_PER_PARTICLE, cell_counts, cell_grid_bytes
+from .openings.patches import INLET, patches_of, state_capacity, with_buffers
 from .output import WALL_LAW_COLUMNS, frame_bytes
 from .parameters import ETA2_FACTOR, Constants
 from .seeding import block_box, lattice_counts, seed
@@ -186,7 +187,8 @@ def output_estimate(cfg, particles: int, real_bytes: int) -> dict:
     no_slip = any(WALL_LAWS[w.boundary_type].no_slip for w in cfg.walls)
     n_frames = _times(case.end_time, case.output_interval) if out.frames else 0
     poses = len(cfg.walls) * 12 * CSV_BYTES_PER_VALUE + 2 * CSV_BYTES_PER_VALUE if cfg.walls else 0
-    frame = frame_bytes(particles, real_bytes, int(thermal) + int(no_slip)) + poses
+    int_arrays = 2 if (cfg.inlets or cfg.outlets) else 1  # id (and zone)
+    frame = frame_bytes(particles, real_bytes, int(thermal) + int(no_slip), int_arrays) + poses
     probe_cols = sum(dim if p.quantity == "velocity" else 1 for p in cfg.probes) + len(cfg.wall_probes)
     wall_cols = len(cfg.walls) * (dim + 3 + 1 + len(WALL_LAW_COLUMNS))
     rows = _times(case.end_time, case.history_interval)
@@ -199,17 +201,35 @@ def output_estimate(cfg, particles: int, real_bytes: int) -> dict:
             "checkpoint_each_bytes": each, "total_bytes": n_frames * frame + history + kept * each}
 
 
+def open_boundary_info(cfg, patches, n_start: int, zone0) -> dict:
+    """{"capacity", "capacity_source", "boundaries": {name: {...}}} of a case's open boundaries
+    (n_start elements at the start, buffers included; zone0 their zones)."""
+    cap = state_capacity(cfg, patches, n_start, zone0)
+    return {
+        "capacity": cap,
+        "capacity_source": "[domain] capacity" if cfg.domain.capacity is not None else
+        ("estimate: the start plus the inflow by the end time" + (", at most the domain's volume" if cfg.outlets
+                                                                     else "")),
+        "boundaries": {p.name: {"kind": "inlet" if p.kind == INLET else "outlet", "shape": p.shape, "area": p.area,
+                                "lattice_points": len(p.lattice), "layers": p.layers,
+                                "buffer_length_m": p.buffer_length} for p in patches},
+    }
+
+
 def info_numbers(cfg, backend_name: str, precision: str, particles: int, particles_note: str | None,
-                 walls, reach: float) -> dict:
+                 walls, reach: float, openings: dict | None = None) -> dict:
     """The derived numbers of a case (what ``taichi-sph info`` prints) for `particles`
-    elements and the prepared `walls` (built or not)."""
+    elements and the prepared `walls` (built or not); openings: :func:`open_boundary_info`
+    (the memory is then that of its capacity)."""
     kernel = kernel_of(cfg)
     consts = constants_of(cfg, kernel, lattice_moment=False)
     real_bytes = REAL_BYTES[precision]
     lim = rest_limits(cfg, consts)
     cells = cell_counts(cfg.domain.min, cfg.domain.max, kernel.radius)
     per_particle = particle_bytes(cfg.case.dimension, consts.thermal, real_bytes,
-                                  history=cfg.method.time_integrator == "verlet") + GRID_BYTES_PER_PARTICLE
+                                  history=cfg.method.time_integrator == "verlet",
+                                  zoned=openings is not None) + GRID_BYTES_PER_PARTICLE
+    held = openings["capacity"] if openings is not None else int(particles)
     if cfg.method.particle_shifting > 0.0:  # C and grad C (taichi_sph.equations.shifting)
         per_particle += (cfg.case.dimension + 1) * real_bytes
     reports = {w.name: field_report(w, reach) for w in walls}
@@ -235,13 +255,14 @@ def info_numbers(cfg, backend_name: str, precision: str, particles: int, particl
         "free_bodies": free_body_info(cfg, walls),
         "thermal": thermal_info(cfg),
         "memory_bytes": {
-            "particles": per_particle * int(particles),
+            "particles": per_particle * held,
             "per_particle": per_particle,
             "cells": cell_grid_bytes(int(np.prod(cells))),
             "walls": wall_field_bytes(reports.values(), cfg.case.dimension, real_bytes,
                                       bool(cfg.method.wall_pressure_correction)),
         },
-        "output": output_estimate(cfg, int(particles), real_bytes),
+        "output": output_estimate(cfg, held, real_bytes),
+        **({"open_boundaries": openings} if openings is not None else {}),
     }
 
 
@@ -295,9 +316,14 @@ def case_info(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None) 
             note = ("mesh walls from exact triangle distances: the run's voxelised field may keep a few "
                     "more or fewer")
         walls_for_seed = walls
-    x0 = seed(cfg, walls_for_seed, warnings)[0]
+    seeded = seed(cfg, walls_for_seed, warnings)
+    openings = None
+    if cfg.inlets or cfg.outlets:
+        patches = patches_of(cfg)
+        seeded = with_buffers(cfg, patches, *seeded, warnings)
+        openings = open_boundary_info(cfg, patches, len(seeded[0]), seeded[4])
     warnings += case_warnings(cfg, rest_limits(cfg, constants_of(cfg, kernel, lattice_moment=False)))
-    info = info_numbers(cfg, backend.resolve(arch), precision, len(x0), note, walls, reach)
+    info = info_numbers(cfg, backend.resolve(arch), precision, len(seeded[0]), note, walls, reach, openings)
     return info, warnings
 
 

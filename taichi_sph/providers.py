@@ -15,6 +15,10 @@ bit for bit and reads out as it did.
 - ``walls``: per wall the pose last sent to the device (rotation, translation, velocity
   field, torque reference point; a free body's state is in ``bodies``), the loads of the
   last step, the largest wall-shear rate [1/s] and each element's y+;
+- ``openings`` (only with open boundaries): per patch the elements through it, seeded and
+  removed, the next element id, the sums of the crossings since the last read and the
+  cumulative volume and enthalpy on the host (:mod:`taichi_sph.openings.balance`); each
+  element's zone is in ``particles``;
 - ``bodies`` (only with free bodies): each body's centre of mass, velocity, rotation,
   angular velocity and momentum, the loads of the last evaluation (the next half kick's),
   the constraint reactions, whether it was released, and the contact loads on the walls.
@@ -70,6 +74,27 @@ class WallState:
         self.fields.restore(arrays)
 
 
+class OpeningState:
+    """The open boundaries' counters on the device and the balance on the host."""
+
+    HOST = ("volume", "enthalpy", "counted", "progress0")
+
+    def __init__(self, balance, fields):
+        self.balance = balance
+        self.fields = fields
+
+    def save(self) -> dict:
+        host = self.balance.save()  # takes the device's sums first
+        return {**self.fields.save(), **{f"balance_{k}": v for k, v in host.items()}}
+
+    def restore(self, arrays: dict) -> None:
+        for key in self.HOST:
+            if f"balance_{key}" not in arrays:
+                raise CheckpointError(f"'balance_{key}': missing")
+        self.fields.restore({k: v for k, v in arrays.items() if not k.startswith("balance_")})
+        self.balance.restore({k: arrays[f"balance_{k}"] for k in self.HOST})
+
+
 def own_providers(sim) -> dict:
     """{name: provider} of a Simulation's parts, in the order they are saved and restored."""
     st, stp = sim.state, sim.stepper
@@ -85,6 +110,12 @@ def own_providers(sim) -> dict:
     else:
         stepping["half_dt"] = stp.midpoint.half_dt
     bodies = {"bodies": sim.walls.bodies} if sim.walls.bodies else {}
+    if sim.openings is not None:
+        ob = sim.openings
+        elements["zone"] = st.zone
+        bodies["openings"] = OpeningState(sim.balance, FieldState(
+            {"count": ob.count, "created": ob.created, "removed": ob.removed, "vol_sum": ob.vol_sum,
+             "temp_sum": ob.temp_sum, "next_id": ob.next_id}))
     return {
         "clock": Clock(sim),
         "particles": FieldState({"n_active": st.n_active}, elements, count, constants={"capacity": st.capacity}),

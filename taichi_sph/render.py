@@ -88,6 +88,7 @@ SCENE_REGION = (0.84, 0.92)  # fractions of the width and height (from the lower
 BACKGROUND = (255, 255, 255)
 NAN_COLOR = (0.62, 0.62, 0.62)
 WALL_COLOR_2D = {True: (0.25, 0.25, 0.25), False: (0.45, 0.45, 0.45)}  # closed container or not
+OPENING_COLORS = {"inlet": (0.1, 0.65, 0.2), "outlet": (0.85, 0.2, 0.15)}  # edges of inlets and outlets
 WALL_COLOR_3D = {True: (0.55, 0.60, 0.66), False: (0.50, 0.50, 0.50)}
 WALL_OPACITY_3D = {True: 0.25, False: 1.0}
 SPHERE_SCALE = math.sqrt(2.0)  # drawn diameter / s0: the circle around an element's s0 x s0 square
@@ -191,6 +192,14 @@ class _Run:
                     self._walls.append({"name": w["name"], "closed": bool(w.get("closed_container")),
                                         "mesh": _read_mesh(self.dir / w["file"])})
         return self._walls
+
+    def openings(self) -> list[dict]:
+        """[{"name", "kind" (inlet | outlet), "mesh"}] of geometry/open_boundaries.json ([] without)."""
+        meta = self.dir / "geometry" / "open_boundaries.json"
+        if not meta.is_file():
+            return []
+        return [{"name": b["name"], "kind": b["kind"], "mesh": _read_mesh(self.dir / b["file"])}
+                for b in json.loads(meta.read_text()).get("boundaries", [])]
 
     def poses(self) -> dict:
         """{frame index: {wall name: 4x4 matrix}} from wall_poses.csv ({} without)."""
@@ -497,7 +506,7 @@ class _Scene:
 
     def __init__(self, *, dimension, element_size, domain, size=(1280, 720), camera=None, label="",
                  clim=None, cmap="viridis", title="", walls=(), walls_label=None, walls_clim=None,
-                 walls_cmap="plasma", gravity=None, time_decimals=3):
+                 walls_cmap="plasma", gravity=None, time_decimals=3, openings=()):
         import pyvista as pv
 
         _offscreen_window()
@@ -561,6 +570,10 @@ class _Scene:
             actor = p.add_mesh(mesh, show_scalar_bar=False, **style)
             actor.user_matrix = self.wall_lift
             self.wall_actors.append(actor)
+        for ob in openings:  # inlets and outlets: their edges, drawn over everything
+            actor = p.add_mesh(ob["mesh"], color=OPENING_COLORS[ob["kind"]], line_width=4, lighting=False,
+                               show_scalar_bar=False)
+            actor.user_matrix = self.wall_lift
         if self.coloured_walls and self.wall_actors:
             p.add_scalar_bar(title=walls_label + "\n", mapper=self.wall_actors[0].mapper, position_y=0.08,
                              height=0.36 if scalar else 0.78, **bar)
@@ -887,7 +900,8 @@ def render_run(run_dir, field: str = "speed", out=None, fps=None, size=(1280, 72
 
     scene = _Scene(dimension=run.dim, element_size=run.s0, domain=run.domain, size=(w, h), camera=cam,
                    label=field_label(field), clim=lims, cmap=cmap, title=run.name, walls=specs,
-                   walls_label=wlabel, walls_clim=wlims, gravity=run.gravity, time_decimals=_time_decimals(times))
+                   walls_label=wlabel, walls_clim=wlims, gravity=run.gravity, time_decimals=_time_decimals(times),
+                   openings=run.openings())
     writer = None
     try:
         writer = _Writer(kind, path, fps)

@@ -50,6 +50,33 @@ THERMAL_BOUNDARY_TYPES = tuple(THERMAL_WALLS)
 WALL_SHAPES = ("box", "plane", "sphere", "cylinder", "mesh", "polygon", "polyline")
 FLUID_SIDES = ("inside", "outside", "both")
 PROBE_QUANTITIES = ("pressure", "velocity", "density", "temperature")
+PATCH_SHAPES = ("segment", "disc", "rectangle", "polygon")  # open boundaries (taichi_sph.openings)
+INLET_PROFILES = ("uniform", "parabolic")
+INLET_DENSITIES = ("imposed", "hydrostatic", "extrapolated")
+OUTLET_VELOCITIES = ("frozen", "extrapolated")
+
+
+def _patch_keys(what: str) -> tuple:
+    """The geometry keys an inlet and an outlet share."""
+    return (
+        Key("name", "name", doc=f"{what} name; its columns in `boundaries.csv` (not the name of another inlet or "
+                                "outlet)."),
+        Key("shape", "choice", unit="-", doc="The flat patch: `segment` (2D), `disc`, `rectangle` or `polygon` (3D).",
+            choices=PATCH_SHAPES),
+        Key("points", "points", unit="m", doc="segment: its two ends [[x0, y0], [x1, y1]]; polygon: its vertices "
+                                              "[[x, y, z], ...] (coplanar, in order, at least 3).",
+            shapes=("segment", "polygon")),
+        Key("center", "vec", unit="m", doc="Centre of the disc or rectangle.", shapes=("disc", "rectangle")),
+        Key("radius", "pos_float", unit="m", doc="Radius of the disc.", shapes=("disc",)),
+        Key("size", "pair", unit="m", doc="Side lengths [a, b] of the rectangle.", shapes=("rectangle",)),
+        Key("up", "vec3", unit="-", doc="In-plane direction of the rectangle's side a (any length > 0, not along "
+                                        "`normal`).", shapes=("rectangle",)),
+        Key("normal", "vec", unit="-", doc="Normal of the patch pointing into the fluid domain (any length > 0; "
+                                           "perpendicular to the patch)."),
+        Key("layers", "pos_int", None, "-",
+            "Element layers of the buffer behind the patch; default ceil(R / s0), R the kernel radius, so that an "
+            "element just inside the domain has full support. The buffer must lie inside the domain."),
+    )
 
 SECTIONS = (
     Section("case", "What is run and for how long.", (
@@ -65,6 +92,11 @@ SECTIONS = (
         Key("max", "vec", unit="m", doc="Upper corner."),
         Key("periodic", "vec_bool", None, "-",
             "Per axis, whether the domain wraps around (channel flows); default all false."),
+        Key("capacity", "pos_int", None, "elements",
+            "Most elements the case can hold at once (fluid and open-boundary buffers). Default: the elements at "
+            "the start, without inlets; with inlets, the start plus what the inlets bring by `end_time` (5 % "
+            "margin), at most the domain's volume over s0^D (plus the buffers) when there are outlets. "
+            "`taichi-sph info` prints it and its memory; a run that fills it stops cleanly, files kept."),
     )),
     Section("fluid", "One Newtonian fluid.", (
         Key("density", "pos_float", unit="kg/m3", doc="Reference density rho0."),
@@ -249,6 +281,42 @@ SECTIONS = (
             "the surface's there (a gauge by an edge does not take the face round the corner); default the "
             "kernel radius. A radius below ~s0 holds too few contacts to read a pressure."),
     ), array=True, required=False),
+    Section("inlets", "Open boundaries where fluid enters (buffer-zone inlets, docs/open_boundaries.md): buffer "
+                      "elements behind the patch move with the imposed velocity and density, take part in the "
+                      "neighbour sums of the fluid, and become fluid when they cross the patch; a new buffer element "
+                      "is seeded a buffer length upstream. Flows in `boundaries.csv`.", _patch_keys("Inlet") + (
+        Key("velocity", "float", None, "m/s", "Mean speed U along `normal` (negative: suction). Give one of "
+                                              "`velocity`, `flow_rate`, `velocity_table`."),
+        Key("flow_rate", "float", None, "m3/s",
+            "Volume flow Q (2D: m2/s, per m depth); U = Q / A, A the patch area (2D: length)."),
+        Key("velocity_table", "table2", None, "s, m/s",
+            "[[t, U], ...] with increasing t: U linear in between, held before the first and after the last row."),
+        Key("profile", "choice", "uniform", "-",
+            "`uniform`: U everywhere; `parabolic`: 1.5 U (1 - (r/a)^2) across a segment of half-length a, 2 U (1 - "
+            "(r/a)^2) across a disc of radius a (the mean stays U).", INLET_PROFILES),
+        Key("density", "choice", "imposed", "-",
+            "`imposed`: rho0; `hydrostatic`: rho0 + rho0 |g| (free_surface - z) / c^2, z the height along -gravity; "
+            "`extrapolated`: each buffer element takes the density of the fluid at its mirror point across the patch "
+            "(Shepard interpolation; rho0 while no fluid is there).", INLET_DENSITIES),
+        Key("free_surface", "float", None, "m", "With `density = \"hydrostatic\"`: the height (along -gravity) of "
+                                                "the free surface above the inlet."),
+        Key("temperature", "pos_float", None, "K", "Temperature of the inflow; required with [thermal] enabled."),
+        Key("start_time", "nonneg_float", 0.0, "s", "The inlet flows from this time; before it its buffer stands still "
+                                                    "(a closed nozzle)."),
+        Key("end_time", "pos_float", None, "s", "The inlet stops at this time (its buffer stands still after); "
+                                                "default never."),
+    ), array=True, required=False),
+    Section("outlets", "Open boundaries where fluid leaves: a fluid element crossing the patch outwards becomes a "
+                       "buffer element of the outlet and is removed when it leaves the buffer's far side; counted in "
+                       "`boundaries.csv`. A periodic axis remains the other way to let fluid through.",
+            _patch_keys("Outlet") + (
+        Key("pressure", "float", None, "Pa", "Pressure imposed on the buffer (its density from the equation of "
+                                             "state); default: the density is extrapolated from the fluid at each "
+                                             "buffer element's mirror point across the patch."),
+        Key("velocity", "choice", "frozen", "-",
+            "`frozen`: a buffer element keeps the velocity it crossed with (zero gradient); `extrapolated`: it takes "
+            "the velocity of the fluid at its mirror point across the patch.", OUTLET_VELOCITIES),
+    ), array=True, required=False),
 )
 
 MOTION_TYPES = ("translation", "rotation", "oscillation", "table", "free")
@@ -359,6 +427,8 @@ KIND_TEXT = {
     "points": "list of [x, y] pairs",
     "path": "string (file path)",
     "vec3": "list of 3 numbers",
+    "pair": "list of 2 numbers",
+    "table2": "list of [t, value] pairs",
     "motion": "table",
     "inertia": "number (2D) or list of 3 / 3x3 numbers (3D)",
     "angular": "number (free, 3D: list of 3)",

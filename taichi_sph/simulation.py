@@ -25,8 +25,10 @@ from ._version import __version__
 from .builder import build
 from .config import (absolute_paths, apply_overrides, first_difference, load, loads, to_toml, toml_value, tomllib,
                      validate)
-from .errors import CaseError, CheckpointError, SimulationError
-from .integrator import NO_PARTICLES
+from .errors import CapacityFull, CaseError, CheckpointError, SimulationError
+from .integrator import CAPACITY_FULL, NO_PARTICLES
+from .openings.balance import Balance
+from .openings.patches import INLET, speed
 from .providers import own_providers
 
 # keys that `set()` may change on a built simulation (no recompilation, no reallocation)
@@ -66,6 +68,10 @@ class Simulation:
         self.probes = parts.probes
         self.wall_probes = parts.wall_probes
         self._initial = parts.initial
+        self.openings = parts.openings  # taichi_sph.openings.zones.OpenBoundaries, or None
+        self.patches = parts.patches or []
+        self.balance = Balance(self.openings, self.patches, self.consts, self.params) if self.openings else None
+        self._speeds = None  # the inlet speeds last sent to the device
         self._reach = parts.reach
         self.warnings: list[str] = parts.warnings  # things the user should know; the CLI prints them
         self.state_providers: dict = {}  # name -> provider (taichi_sph.checkpoint): what a checkpoint holds
@@ -173,15 +179,26 @@ class Simulation:
         self._check_alive()
         npr = backend.numpy_real()
         ini, st = self._initial, self.state
-        st.x.from_numpy(ini.x.astype(npr))
-        st.v.from_numpy(ini.v.astype(npr))
-        st.rho.from_numpy(ini.rho.astype(npr))
+        cap = st.capacity
+        st.x.from_numpy(_padded(ini.x.astype(npr), cap))
+        st.v.from_numpy(_padded(ini.v.astype(npr), cap))
+        st.rho.from_numpy(_padded(ini.rho.astype(npr), cap))
         st.a.fill(0.0)
         st.drho.fill(0.0)
         if self.thermal:
-            st.T.from_numpy((ini.temperature - self.consts.t_ref).astype(npr))
+            st.T.from_numpy(_padded((ini.temperature - self.consts.t_ref).astype(npr), cap))
         st.n_active[None] = len(ini.x)
-        st.id.from_numpy(np.arange(len(ini.x), dtype=np.int32))
+        st.id.from_numpy(_padded(np.arange(len(ini.x), dtype=np.int32), st.capacity))
+        if self.openings is not None:
+            st.zone.from_numpy(_padded(ini.zone, st.capacity))
+            ob = self.openings
+            ob.next_id[None] = len(ini.x)
+            for f in (ob.count, ob.created, ob.removed):
+                f.fill(0)
+            ob.take_sums()
+            self.balance.reset()
+            self._speeds = None
+            self._send_speeds(0.0)
         self.stepper.max_speed_seen[None] = 0.0
         self.time = 0.0  # simulated time [s]
         self.steps = 0
@@ -220,8 +237,19 @@ class Simulation:
         m = self.config.method
         return self.stepper.step(dt, m.time_step_factor, min(self._static_limit, NO_STATIC_LIMIT))
 
+    def _send_speeds(self, t: float) -> None:
+        """The inlets' speeds U(t) [m/s] to the device, when they changed."""
+        speeds = [speed(p.config, p.area, t) if p.kind == INLET else 0.0 for p in self.patches]
+        if speeds != self._speeds:
+            self.openings.set_speeds(speeds)
+            self._speeds = speeds
+
     def _accept_dt(self, dt: float) -> float:
         """The next step from the kernel's answer, or the reason the run cannot go on."""
+        if dt == CAPACITY_FULL:
+            raise CapacityFull(f"the element capacity ({self.state.capacity}) is full at t = {self.time:.6g} s "
+                               f"(step {self.steps}): an inlet could not seed a buffer element; set a larger "
+                               f"[domain] capacity")
         if dt == NO_PARTICLES:
             raise SimulationError(f"every element has left the domain at t = {self.time:.6g} s")
         if not dt > 0:
@@ -251,6 +279,8 @@ class Simulation:
         if self.bodies:
             self.bodies.predict(self.time, dt)  # half kick and drift: the pose this step sees
         self.walls.apply_poses(self.time + dt)  # the forces of this step act at its end
+        if self.openings is not None:
+            self._send_speeds(self.time + dt)  # the speed the buffers take at the step's end
         next_dt = self._kernel_step(dt)
         self.time += dt
         self.steps += 1
@@ -357,7 +387,30 @@ class Simulation:
 
     @property
     def n_lost(self) -> int:
-        return self.n_initial - self.n_particles
+        """Elements that left the domain box elsewhere than through an outlet (or an inlet's backflow)."""
+        if self.openings is None:
+            return self.n_initial - self.n_particles
+        ob = self.openings
+        return (self.n_initial + int(ob.created.to_numpy().sum()) - int(ob.removed.to_numpy().sum())
+                - self.n_particles)
+
+    def zones(self) -> np.ndarray:
+        """(N,) int32: -1 for fluid, else the open boundary (inlets first, then outlets, in the
+        case's order) whose buffer holds the element; all -1 without open boundaries."""
+        if self.openings is None:
+            return np.full(self.n_particles, -1, np.int32)
+        z = self.state.to_numpy("zone")
+        return np.where(z >= 0, z % max(1, len(self.patches)), z).astype(np.int32)
+
+    def fluid_mass(self) -> float:
+        """Mass of the fluid elements [kg] (2D: kg per m depth), open-boundary buffers left out."""
+        return self.mass * int(np.sum(self.zones() < 0))
+
+    def boundary_totals(self) -> dict:
+        """{open boundary name: {"elements", "mass" [kg], "volume" [m^3] (, "enthalpy" [J])}}:
+        what has passed it since t = 0, net (inlets: in, outlets: out; 2D: per m depth), see
+        :mod:`taichi_sph.openings.balance`."""
+        return self.balance.totals() if self.balance is not None else {}
 
     def positions(self) -> np.ndarray:
         """(N, D) positions [m] of the live elements (cell order, changes every step)."""
@@ -486,9 +539,21 @@ class Simulation:
 
     def info(self) -> dict:
         """Derived numbers of the case (what `taichi-sph info` prints), see :mod:`.plan`."""
+        openings = None
+        if self.patches:
+            openings = plan.open_boundary_info(self.config, self.patches, self.n_initial, self._initial.zone)
         return plan.info_numbers(self.config, self.backend, backend.precision(), self.n_initial, None,
-                                 self.wall_geometry, self._reach)
+                                 self.wall_geometry, self._reach, openings)
 
+
+
+def _padded(a: np.ndarray, capacity: int) -> np.ndarray:
+    """a (N, ...) padded with zeros to `capacity` rows (a field holds capacity entries)."""
+    if len(a) == capacity:
+        return a
+    out = np.zeros((capacity,) + a.shape[1:], a.dtype)
+    out[: len(a)] = a
+    return out
 
 
 def _edited_case(case_file: Path, case_toml: str) -> str | None:

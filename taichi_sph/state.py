@@ -12,13 +12,16 @@ import taichi as ti
 ID_BYTES = 2 * 4  # the i32 id and its scratch for the reorder
 
 
-def particle_bytes(dim: int, thermal: bool, real_bytes: int, history: bool = False) -> int:
+ZONE_BYTES = 2 * 4  # the i32 open-boundary zone and its scratch
+
+
+def particle_bytes(dim: int, thermal: bool, real_bytes: int, history: bool = False, zoned: bool = False) -> int:
     """Bytes of the particle fields per particle (host only, for memory checks and info).
     history: the Verlet integrator's v(n-1) and rho(n-1) in place of the midpoint
-    integrator's rho(n+1/2) (:mod:`taichi_sph.integrator`)."""
+    integrator's rho(n+1/2) (:mod:`taichi_sph.integrator`); zoned: the case has open boundaries."""
     vec = 3 + 1 + (1 if history else 0)  # x, v, a + scratch (+ v(n-1))
     scl = 5 + 1 + (2 if thermal else 0)  # rho, drho, p, p/rho^2, rho(n+1/2) or rho(n-1) + scratch (+ T, dT/dt)
-    return real_bytes * (vec * dim + scl) + ID_BYTES
+    return real_bytes * (vec * dim + scl) + ID_BYTES + (ZONE_BYTES if zoned else 0)
 
 
 @ti.data_oriented
@@ -34,12 +37,15 @@ class ParticleState:
     - ``T``    temperature minus the reference temperature T_ref [K] and ``dTdt`` its rate
                [K/s] (thermal model only; Constants.t_ref)
     - ``v_prev``, ``rho_prev``  v and rho one step back (``history``: the Verlet integrator)
-    - ``id``   the element's number in the seeded order (i32), carried through every reorder,
-               so an element can be followed through :meth:`Simulation.ids` and across a restart (the
-               frames do not carry it)
+    - ``id``   the element's number (i32): the seeded order, then the order inlets create them in,
+               never reused; carried through every reorder, so an element can be followed through
+               :meth:`Simulation.ids`, the frames' ``id`` array and across a restart
+    - ``zone`` (``zoned``: a case with open boundaries, i32) FLUID (-1), or the open boundary whose
+               buffer holds the element (:mod:`taichi_sph.openings`)
     """
 
-    def __init__(self, dim: int, capacity: int, real, thermal: bool = False, history: bool = False):
+    def __init__(self, dim: int, capacity: int, real, thermal: bool = False, history: bool = False,
+                 zoned: bool = False):
         self.dim = dim
         self.capacity = capacity
         self.x = ti.Vector.field(dim, real, capacity)
@@ -66,12 +72,17 @@ class ParticleState:
             self.vector_fields.append(self.v_prev)
             self.scalar_fields.append(self.rho_prev)
         self.id = ti.field(ti.i32, capacity)
+        self.int_fields = [self.id]
+        self.zoned = bool(zoned)
+        if self.zoned:
+            self.zone = ti.field(ti.i32, capacity)
+            self.int_fields.append(self.zone)
         self._id_tmp = ti.field(ti.i32, capacity)
         self._vec_tmp = ti.Vector.field(dim, real, capacity)
         self._scl_tmp = ti.field(real, capacity)
 
     def bytes_per_particle(self, real_bytes: int) -> int:
-        return particle_bytes(self.dim, self.thermal, real_bytes, self.history)
+        return particle_bytes(self.dim, self.thermal, real_bytes, self.history, self.zoned)
 
     @ti.kernel
     def permute_by(self, dest: ti.template(), n_new: ti.template()):
@@ -90,10 +101,11 @@ class ParticleState:
                 self._scl_tmp[dest[i]] = f[i]
             for i in range(n_new[None]):
                 f[i] = self._scl_tmp[i]
-        for i in range(self.n_active[None]):
-            self._id_tmp[dest[i]] = self.id[i]
-        for i in range(n_new[None]):
-            self.id[i] = self._id_tmp[i]
+        for f in ti.static(self.int_fields):
+            for i in range(self.n_active[None]):
+                self._id_tmp[dest[i]] = f[i]
+            for i in range(n_new[None]):
+                f[i] = self._id_tmp[i]
         self.n_active[None] = n_new[None]
 
     def to_numpy(self, name: str):

@@ -30,6 +30,7 @@ BAND_ESTIMATE_TOL = 1.25  # `taichi-sph info`'s band estimate / the voxelised ba
 ELEMENTS = {  # elements each shipped case seeds (measured; the counts its comments give)
     "couette_2d": 200,  # 20 across the gap x 10 along the periodic x
     "dam_break_2d": 5000,  # 50 x 100
+    "poiseuille_open_2d": 2520,  # 120 x 20 fluid + two buffers of 20 x 3
     "box_drop_3d": 25600,  # 40 x 40 x 16 (the crate starts above the water)
     "dam_break_3d": 32000,  # 20 x 40 x 40
     "flap_2d": 6932,  # layer 200 x 20 + column 50 x 60, less the 68 where the flap stands

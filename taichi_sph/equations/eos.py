@@ -20,6 +20,12 @@ class TaitEOS:
         return self.rho0 * c2 / self.gamma * ((rho / self.rho0) ** self.gamma - 1.0)
 
     @ti.func
+    def density(self, p):
+        """The inverse: rho [kg/m^3] of pressure p [Pa]."""
+        c2 = self.fluid[None].c ** 2
+        return self.rho0 * (1.0 + p * self.gamma / (self.rho0 * c2)) ** (1.0 / self.gamma)
+
+    @ti.func
     def element(self, i):
         self.state.p[i] = self.pressure(self.state.rho[i])
 
@@ -32,6 +38,10 @@ class LinearEOS(TaitEOS):
     def pressure(self, rho):
         c2 = self.fluid[None].c ** 2
         return c2 * (rho - self.rho0)
+
+    @ti.func
+    def density(self, p):
+        return self.rho0 + p / (self.fluid[None].c ** 2)
 
 
 EQUATIONS_OF_STATE = {"tait": TaitEOS, "linear": LinearEOS}

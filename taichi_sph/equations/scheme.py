@@ -125,21 +125,30 @@ class WeaklyCompressibleScheme:
         st = self.state
         a = acc.a
         heat = 0.0
+        fluid = True
+        if ti.static(st.zoned):  # an open boundary's buffer element: moved by taichi_sph.openings only
+            fluid = st.zone[i] < 0
         if ti.static(self.has_walls):
-            v_i = st.v[i]
-            if ti.static(lagged):  # (a static if scopes what it assigns: v_i is set before it)
-                v_i = st.v_prev[i]
-            w = self.walls.force_on(i, v_i)
-            a += w.force / self.consts.mass
-            heat = w.heat
-            if ti.static(self.renormalised):
-                a += acc.ap + self.walls.renormalise(i, w, acc.ap)
+            if fluid:
+                v_i = st.v[i]
+                if ti.static(lagged):  # (a static if scopes what it assigns: v_i is set before it)
+                    v_i = st.v_prev[i]
+                w = self.walls.force_on(i, v_i)
+                a += w.force / self.consts.mass
+                heat = w.heat
+                if ti.static(self.renormalised):
+                    a += acc.ap + self.walls.renormalise(i, w, acc.ap)
         for t in ti.static(self.body_terms):
             a += t.element(i)
+        q = acc.q
+        if ti.static(st.zoned):
+            if not fluid:
+                a = ti.Vector.zero(float, self.consts.dim)
+                q = 0.0
         st.a[i] = a
         if ti.static(self.consts.thermal):
             # m c_p dT/dt = sum_j Q_ij + Q_wall; the pair terms are already per unit m c_p
-            st.dTdt[i] = acc.q + heat / (self.consts.mass * self.params.fluid[None].cp)
+            st.dTdt[i] = q + heat / (self.consts.mass * self.params.fluid[None].cp)
 
     # --- all rates in one loop (the Verlet integrator) ----------------------------------
     @ti.func

@@ -93,6 +93,9 @@ class ParticleShifting:
         """x_i += dr_i (see the module text), wrapped on periodic axes."""
         st = self.state
         for i in range(st.n_active[None]):
+            if ti.static(st.zoned):
+                if st.zone[i] >= 0:  # open-boundary buffers move as their boundary sets them
+                    continue
             fade = ti.min(ti.max((self.conc[i] - C_NONE) / (C_FULL - C_NONE), 0.0), 1.0)
             dr = -(self.coefficient * self.h * st.v[i].norm() * dt * fade) * self.grad[i]
             size = dr.norm()
