@@ -115,7 +115,7 @@ def own_providers(sim) -> dict:
         elements["zone"] = st.zone
         bodies["openings"] = OpeningState(sim.balance, FieldState(
             {"count": ob.count, "created": ob.created, "removed": ob.removed, "vol_sum": ob.vol_sum,
-             "temp_sum": ob.temp_sum, "next_id": ob.next_id}))
+             "temp_sum": ob.temp_sum, "next_id": ob.next_id, "pending": ob.pending}))
     return {
         "clock": Clock(sim),
         "particles": FieldState({"n_active": st.n_active}, elements, count, constants={"capacity": st.capacity}),

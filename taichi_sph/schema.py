@@ -74,8 +74,10 @@ def _patch_keys(what: str) -> tuple:
         Key("normal", "vec", unit="-", doc="Normal of the patch pointing into the fluid domain (any length > 0; "
                                            "perpendicular to the patch)."),
         Key("layers", "pos_int", None, "-",
-            "Element layers of the buffer behind the patch; default ceil(R / s0), R the kernel radius, so that an "
-            "element just inside the domain has full support. The buffer must lie inside the domain."),
+            "Element layers of the buffer behind the patch; default ceil(R / d_n), R the kernel radius and d_n ~ s0 "
+            "the layers' spacing (docs/open_boundaries.md (O-1)), so that an element just inside the domain has "
+            "full support. The buffer, with room for the elements seeded at its far side, must lie inside the "
+            "domain."),
     )
 
 SECTIONS = (
@@ -95,7 +97,7 @@ SECTIONS = (
         Key("capacity", "pos_int", None, "elements",
             "Most elements the case can hold at once (fluid and open-boundary buffers). Default: the elements at "
             "the start, without inlets; with inlets, the start plus what the inlets bring by `end_time` (5 % "
-            "margin), at most the domain's volume over s0^D (plus the buffers) when there are outlets. "
+            "margin), at most the domain's volume over s0^D (plus the inlets' buffers) when there are outlets. "
             "`taichi-sph info` prints it and its memory; a run that fills it stops cleanly, files kept."),
     )),
     Section("fluid", "One Newtonian fluid.", (
@@ -285,12 +287,13 @@ SECTIONS = (
                       "elements behind the patch move with the imposed velocity and density, take part in the "
                       "neighbour sums of the fluid, and become fluid when they cross the patch; a new buffer element "
                       "is seeded a buffer length upstream. Flows in `boundaries.csv`.", _patch_keys("Inlet") + (
-        Key("velocity", "float", None, "m/s", "Mean speed U along `normal` (negative: suction). Give one of "
-                                              "`velocity`, `flow_rate`, `velocity_table`."),
-        Key("flow_rate", "float", None, "m3/s",
+        Key("velocity", "nonneg_float", None, "m/s", "Mean speed U along `normal` (0: closed). Give one of "
+                                                     "`velocity`, `flow_rate`, `velocity_table`."),
+        Key("flow_rate", "nonneg_float", None, "m3/s",
             "Volume flow Q (2D: m2/s, per m depth); U = Q / A, A the patch area (2D: length)."),
         Key("velocity_table", "table2", None, "s, m/s",
-            "[[t, U], ...] with increasing t: U linear in between, held before the first and after the last row."),
+            "[[t, U], ...] with increasing t and U >= 0: U linear in between, held before the first and after the "
+            "last row."),
         Key("profile", "choice", "uniform", "-",
             "`uniform`: U everywhere; `parabolic`: 1.5 U (1 - (r/a)^2) across a segment of half-length a, 2 U (1 - "
             "(r/a)^2) across a disc of radius a (the mean stays U).", INLET_PROFILES),

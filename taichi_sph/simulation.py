@@ -122,6 +122,10 @@ class Simulation:
                 raise CaseError(f"--set {key}: cannot change when resuming (the checkpoint holds a state of "
                                 f"the case as built); changeable keys: {_runtime_key_list()}")
         config = loads(meta["case_toml"], str(path), path.parent, overrides)
+        saved = arrays.get("particles/capacity")
+        if (config.inlets or config.outlets) and config.domain.capacity is None and saved is not None:
+            # the default capacity follows the end time, which a resume may change: keep the run's
+            config = loads(meta["case_toml"], str(path), path.parent, overrides + [f"domain.capacity={int(saved)}"])
         sim = cls(config, arch=arch, precision=meta["precision"], wall_cache=wall_cache, scheme=scheme)
         try:
             sim.restore_arrays(arrays)
@@ -193,6 +197,7 @@ class Simulation:
             st.zone.from_numpy(_padded(ini.zone, st.capacity))
             ob = self.openings
             ob.next_id[None] = len(ini.x)
+            ob.pending[None] = 0
             for f in (ob.count, ob.created, ob.removed):
                 f.fill(0)
             ob.take_sums()
@@ -383,7 +388,9 @@ class Simulation:
     # --- read-out -----------------------------------------------------------------
     @property
     def n_particles(self) -> int:
-        return int(self.state.n_active[None])
+        """Live elements (fluid and open-boundary buffers)."""
+        n = int(self.state.n_active[None])
+        return n - int(self.openings.pending[None]) if self.openings is not None else n
 
     @property
     def n_lost(self) -> int:
@@ -458,7 +465,9 @@ class Simulation:
         elements touching none (all NaN when every wall is free slip)."""
         if not self.no_slip:
             return np.full(self.n_particles, np.nan)
-        y = self.walls.interaction.y_plus.to_numpy()[: self.n_particles].astype(float)
+        y = self.walls.interaction.y_plus.to_numpy()[: int(self.state.n_active[None])].astype(float)
+        if (keep := self.state.live()) is not None:
+            y = y[keep]
         y[y < 0] = np.nan
         return y
 

@@ -6,6 +6,7 @@ neighbour grid and dropped.
 """
 
 
+import numpy as np
 import taichi as ti
 
 
@@ -108,6 +109,17 @@ class ParticleState:
                 f[i] = self._id_tmp[i]
         self.n_active[None] = n_new[None]
 
+    def live(self):
+        """Rows of the first n_active entries that are live elements (None: all are): an open
+        boundary's removal makes a position NaN until the next binning drops the element."""
+        if not self.zoned:
+            return None
+        x = self.x.to_numpy()[: int(self.n_active[None])]
+        keep = np.isfinite(x[:, 0])
+        return None if keep.all() else keep
+
     def to_numpy(self, name: str):
         n = int(self.n_active[None])
-        return getattr(self, name).to_numpy()[:n]
+        a = getattr(self, name).to_numpy()[:n]
+        keep = self.live()
+        return a if keep is None else a[keep]

@@ -119,7 +119,12 @@ def test_inlet_speed_schedules():
     (lambda r: r["inlets"][0].update(shape="disc"), r"#1 \('flat'\) shape: expected 'segment' in 2D"),
     (lambda r: r["inlets"][0].update(normal=[1.0, 0.2]), r"normal: expected a normal perpendicular to the segment"),
     (lambda r: r["inlets"][0].update(layers=10), r"#1 \('flat'\) layers: expected the patch and its buffer "
-                                                  r"\(10 layers, 0.05 m behind it\) inside the domain"),
+                                                  r"\(10 layers, 0.05 m deep behind it\) inside the domain"),
+    (lambda r: r["inlets"][0].update(points=[[-0.02, 0.0], [-0.02, 0.1]]), r"#1 \('flat'\) points: expected the "
+                                                                          r"patch and its buffer"),
+    (lambda r: r["inlets"][0].update(velocity=-0.5), r"velocity: expected a number >= 0"),
+    (lambda r: (r["inlets"][1].pop("flow_rate"), r["inlets"][1].update(velocity_table=[[0.0, 0.1], [1.0, -0.1]])),
+     r"#2 \('curved'\) velocity_table: expected speeds U >= 0"),
     (lambda r: r["inlets"][0].update(temperature=300.0), r"temperature: expected no temperature while"),
     (lambda r: r["inlets"][0].update(density="hydrostatic"), r"free_surface: expected this key to be set"),
     (lambda r: r["outlets"][0].update(name="flat"), r"\[\[outlets\]\] #1 \('flat'\) name: expected a name not used"),
@@ -175,6 +180,7 @@ def test_elements_balance_and_keep_unique_ids(jet_2d, tmp_path):
     tot = sim.boundary_totals()
     fluid0 = int(np.sum(sim._initial.zone < 0))
     assert sim.n_lost == 0 and tot["far"]["elements"] == 0
+    assert int(np.sum(sim._initial.zone == 2 + 3)) == 0  # no fluid in front of the outlet at t = 0: its buffer empty
     assert int(np.sum(zones < 0)) == fluid0 + tot["flat"]["elements"] + tot["curved"]["elements"]
 
 
@@ -208,9 +214,19 @@ def test_verlet_inflow_and_restart_bit_for_bit(tmp_path):
     assert abs(rate / (1000.0 * U_JET * 0.1) - 1) < INFLOW_TOL
 
 
+def test_resume_with_a_later_end_time_keeps_the_capacity(tmp_path):
+    sim = _jet_2d()
+    sim.run(until=0.03)
+    path = sim.save_checkpoint(tmp_path / "ck.npz")
+    later = Simulation.from_checkpoint(path, overrides=["case.end_time=0.3"], arch="cpu")
+    assert later.state.capacity == sim.state.capacity  # the default estimate would follow the end time
+    later.run(until=0.04)
+    assert later.boundary_totals()["curved"]["elements"] > 0
+
+
 def test_full_capacity_stops_the_run_with_files_kept(tmp_path):
     raw = copy.deepcopy(JET_2D)
-    raw["domain"]["capacity"] = 260  # the start holds 4 + 3 x 60 buffer elements: room for 76 more
+    raw["domain"]["capacity"] = 260  # the start holds 4 + 2 x 60 buffer elements (the outlet's is empty)
     case = write_case(tmp_path / "jet.toml", raw)
     out = tmp_path / "run"
     done = subprocess.run([sys.executable, "-m", "taichi_sph", "run", case, "--out", str(out), "--arch", "cpu",
@@ -255,6 +271,8 @@ def test_open_poiseuille_profile_and_pressure_gradient(open_poiseuille):
 def test_open_poiseuille_mass_balance(open_poiseuille):
     sim, summary, out = open_poiseuille
     assert summary["particles_lost"] == 0 and summary["mass_out_kg"] > 0.5 * summary["mass_in_kg"] > 0
+    assert np.isfinite(sim.positions()).all() and len(sim.positions()) == summary["particles_final"]
+    assert np.isnan(sim.y_plus()[sim.zones() >= 0]).all()  # the walls leave the buffers alone
     assert abs(summary["mass_balance_error"]) < BALANCE_TOL
     change = summary["fluid_mass_change_kg"]
     assert abs(change - (summary["mass_in_kg"] - summary["mass_out_kg"])) <= BALANCE_TOL * (
@@ -263,3 +281,50 @@ def test_open_poiseuille_mass_balance(open_poiseuille):
     late = [r for r in rows if float(r["time"]) > 3.0]
     inflow = np.mean([float(r["inflow.mass_flow"]) for r in late])
     assert abs(inflow / (1000.0 * 0.01 * 0.05) - 1) < INFLOW_TOL, inflow
+
+
+# --- heat ------------------------------------------------------------------------------------
+HOT_JET_2D = {  # a 2D water jet onto a hot plate, draining through an outlet under it
+    "case": {"name": "hotjet", "dimension": 2, "end_time": 0.25, "output_interval": 0.05},
+    "domain": {"min": [-0.4, -0.03], "max": [0.4, 0.25]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 30.0, "gravity": [0.0, -9.81],
+              "specific_heat": 4180.0, "thermal_conductivity": 60.0, "initial_temperature": 300.0},
+    "thermal": {"enabled": True},
+    "method": {"element_size": 0.0025},
+    "fluid_blocks": [{"min": [-0.02, 0.02], "max": [0.02, 0.025], "temperature": 330.0}],
+    "walls": [{"name": "plate", "shape": "box", "min": [-0.05, 0.0], "max": [0.05, 0.02], "fluid_side": "outside",
+               "boundary_type": "no_slip_laminar", "thermal_boundary_type": "fixed_temperature",
+               "temperature": 360.0}],
+    "inlets": [{"name": "nozzle", "shape": "segment", "points": [[-0.01, 0.2], [0.01, 0.2]], "normal": [0.0, -1.0],
+                "velocity": 1.0, "temperature": 290.0}],
+    "outlets": [{"name": "drain", "shape": "segment", "points": [[-0.4, -0.01], [0.4, -0.01]],
+                 "normal": [0.0, 1.0]}],
+}
+ENERGY_TOL = 0.02  # the fluid's energy change against enthalpy in - out + wall heat, of the wall heat
+
+
+def test_energy_balance_of_a_jet_on_a_hot_plate():
+    sim = Simulation.from_dict(copy.deepcopy(HOT_JET_2D), arch="cpu")
+    m_cp = sim.mass * 4180.0
+
+    def energy():  # sum m c_p (T - T_ref) over the fluid [J/m]
+        return m_cp * float(np.sum(sim.temperatures()[sim.zones() < 0] - 300.0))
+
+    heat = [0.0]
+
+    def add_heat(s):  # the wall heat of each step, as that step's temperature update used it
+        heat[0] += s.wall_heat()["plate"] * dt_taken[-1]
+
+    sim.run(until=0.05)
+    e0, h0 = energy(), {k: v["enthalpy"] for k, v in sim.boundary_totals().items()}
+    dt_taken = []
+    while sim.time < 0.25 - 1e-12:
+        dt_taken.append(sim.step(max_dt=0.25 - sim.time))
+        add_heat(sim)
+    e1, h1 = energy(), {k: v["enthalpy"] for k, v in sim.boundary_totals().items()}
+    flows = (h1["nozzle"] - h0["nozzle"]) - (h1["drain"] - h0["drain"])
+    assert heat[0] > 0 and sim.boundary_totals()["drain"]["elements"] > 0 and sim.n_lost == 0
+    residual = (e1 - e0) - (flows + heat[0])
+    # the inlet's smooth count runs ahead of or behind its whole elements by < 1 layer of 8
+    phase = 8 * m_cp * abs(290.0 - 300.0)
+    assert abs(residual) < ENERGY_TOL * heat[0] + phase, (residual, heat[0], flows, e1 - e0)

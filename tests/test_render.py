@@ -233,10 +233,10 @@ def test_bad_arguments_raise_render_error(dam, tmp_path):
     with pytest.raises(RenderError) as exc:
         render_run(dam, field="temperature", out=tmp_path / "x.mp4")
     assert str(exc.value) == (f"--field temperature: no such field in the frames of {dam} "
-                              f"(fields: speed, pressure, density, velocity)")
+                              f"(fields: speed, pressure, density, velocity, id)")
     with pytest.raises(RenderError) as exc:
         render_run(dam, field="presure", out=tmp_path / "x.mp4")
-    assert "; did you mean 'pressure'? (fields: speed, pressure, density, velocity)" in str(exc.value)
+    assert "; did you mean 'pressure'? (fields: speed, pressure, density, velocity, id)" in str(exc.value)
     (tmp_path / "empty").mkdir()
     with pytest.raises(RenderError) as exc:
         render_run(tmp_path / "empty")

@@ -17,6 +17,7 @@ from .continuity import Continuity, DensityDiffusion
 from .eos import EQUATIONS_OF_STATE
 from .momentum import ArtificialViscosity, Gravity, MorrisViscosity, Pressure
 from .pair import pair_type
+from ..walls.interaction import NO_Y_PLUS
 
 
 @ti.data_oriented
@@ -35,6 +36,7 @@ class WeaklyCompressibleScheme:
         self.thin_walls = thin_walls
         self.walls = walls
         self.has_walls = walls is not None
+        self.no_slip_walls = self.has_walls and walls.no_slip  # the walls keep each element's y+
         self.shifting = shifting
         self.shifted = shifting is not None
         # the near-wall pressure correction renormalises the pressure part of the pair sum
@@ -76,6 +78,9 @@ class WeaklyCompressibleScheme:
                 acc = ti.Vector([0.0])
                 self.grid.for_each_neighbor(i, st.x[i], st.x, self._density_pair, acc)
                 st.drho[i] = acc[0]
+            if ti.static(st.zoned):
+                if st.zone[i] >= 0:  # an open boundary's buffer: its density is set by its boundary
+                    st.drho[i] = 0.0
 
     @ti.func
     def _density_pair(self, i, j, xij_end, r2_end, acc: ti.template()):
@@ -145,6 +150,8 @@ class WeaklyCompressibleScheme:
             if not fluid:
                 a = ti.Vector.zero(float, self.consts.dim)
                 q = 0.0
+                if ti.static(self.no_slip_walls):
+                    self.walls.y_plus[i] = NO_Y_PLUS
         st.a[i] = a
         if ti.static(self.consts.thermal):
             # m c_p dT/dt = sum_j Q_ij + Q_wall; the pair terms are already per unit m c_p
@@ -167,6 +174,9 @@ class WeaklyCompressibleScheme:
                 acc.ap = ti.Vector.zero(float, self.consts.dim)
             self.grid.for_each_neighbor(i, st.x[i], st.x, self._all_pair, acc)
             st.drho[i] = acc.d[0]
+            if ti.static(st.zoned):
+                if st.zone[i] >= 0:
+                    st.drho[i] = 0.0
             if ti.static(self.shifted):
                 self.shifting.store(i, acc.d)
             self.finish_element(i, acc, True)

@@ -2,8 +2,12 @@
 
 Per patch: ``elements`` (net count: inlets in, outlets out), ``mass`` [kg] (2D: kg per m
 depth) = elements x m, ``volume`` [m^3] (2D: m^2 per m) = sum m / rho at the crossing, and
-with the thermal model ``enthalpy`` [J] = sum m c_p T at the crossing, T in kelvin (so that
-d/dt sum m c_p T = enthalpy in - out + wall heat holds term by term).  The flows of
+with the thermal model ``enthalpy`` [J] = sum m c_p (T - T_ref) at the crossing, T_ref the
+fluid's initial temperature (``Constants.t_ref``): d/dt sum m c_p (T - T_ref) over the fluid
+= enthalpy in - out + wall heat, less the conduction between the fluid and the buffers
+across the patches, which is not counted.  (Against T_ref, not 0 K, so that the inlets'
+smooth count below, which runs ahead of or behind the whole elements by a fraction of a
+layer, shifts the balance by that fraction of m c_p (T_in - T_ref) only.)  The flows of
 ``boundaries.csv`` are the differences of these between two rows over the time between
 them.
 
@@ -42,7 +46,7 @@ class Balance:
         self.volume += vol
         if self.consts.thermal:
             cp = self.params.value("cp")
-            self.enthalpy += self.consts.mass * cp * (temp + (count - self._counted) * self.consts.t_ref)
+            self.enthalpy += self.consts.mass * cp * temp
         self._counted = count
 
     def totals(self) -> dict:
@@ -56,7 +60,7 @@ class Balance:
                    "volume": float(self.volume[k] + moving[k, 1])}
             if self.consts.thermal:
                 cp = self.params.value("cp")
-                row["enthalpy"] = float(self.enthalpy[k] + m * cp * (moving[k, 2] + moving[k, 0] * self.consts.t_ref))
+                row["enthalpy"] = float(self.enthalpy[k] + m * cp * moving[k, 2])
             out[p.name] = row
         return out
 

@@ -263,18 +263,20 @@ def buffer_count(patches) -> int:
     return sum(len(p.lattice) * p.layers for p in patches)
 
 
-def estimated_capacity(cfg, n_fluid: int, patches) -> int:
-    """The default capacity (see the schema's [domain] capacity): fluid + buffers + inflow."""
-    if not cfg.inlets:
-        return n_fluid + buffer_count(patches)
+def estimated_capacity(cfg, n_start: int, patches) -> int:
+    """The default capacity (see the schema's [domain] capacity) for n_start elements at the
+    start (buffers included): the start plus the inflow by the end time, with outlets at most
+    the domain's volume over s0^D plus the inlets' buffers (which overlap nothing)."""
     s0 = cfg.method.element_size
     dim = cfg.case.dimension
     inflow = sum(inflow_volume(p.config, p.area, cfg.case.end_time) for p in patches if p.kind == INLET)
-    est = n_fluid + int(math.ceil(CAPACITY_MARGIN * inflow / s0 ** dim)) + len(patches)
+    est = n_start + int(math.ceil(CAPACITY_MARGIN * inflow / s0 ** dim))
     if cfg.outlets:
         volume = math.prod(b - a for a, b in zip(cfg.domain.min, cfg.domain.max))
-        est = min(est, max(n_fluid, int(math.ceil(CAPACITY_MARGIN * volume / s0 ** dim))))
-    return est + buffer_count(patches)
+        bound = int(math.ceil(CAPACITY_MARGIN * volume / s0 ** dim)) + buffer_count(
+            [p for p in patches if p.kind == INLET])
+        est = min(est, max(n_start, bound))
+    return est
 
 
 def check_open_boundaries(chk, v: dict, dim: int) -> None:
@@ -320,6 +322,9 @@ def check_open_boundaries(chk, v: dict, dim: int) -> None:
                              "temperature [K])", show_got=False)
                 if not thermal and it.temperature is not None:
                     chk.fail(at("temperature"), "no temperature while [thermal] enabled is false", it.temperature)
+                if it.velocity_table is not None and any(u < 0 for _, u in it.velocity_table):
+                    chk.fail(at("velocity_table"), "speeds U >= 0 (an inlet does not suck; use an outlet)",
+                             [list(r) for r in it.velocity_table])
                 if it.end_time is not None and it.end_time <= it.start_time:
                     chk.fail(at("end_time"), f"a time after start_time ({it.start_time:g} s)", it.end_time)
             try:
@@ -327,24 +332,26 @@ def check_open_boundaries(chk, v: dict, dim: int) -> None:
             except ValueError as exc:
                 key, expected = exc.args
                 chk.fail(at(key), expected, show_got=False)
-            pts, _ = patch.buffer_points()
-            ends = np.concatenate([pts, patch.lattice])
+            # the lattice, and where new elements are seeded: a buffer length behind it
+            ends = np.concatenate([patch.lattice, patch.lattice - patch.buffer_length * patch.normal])
             tol = 1e-9 * float(np.max(hi - lo))
             periodic = np.asarray(dom["periodic"], bool)
             outside = [(a, float(ends[:, a].min()), float(ends[:, a].max())) for a in range(dim)
                        if not periodic[a] and (ends[:, a].min() < lo[a] - tol or ends[:, a].max() > hi[a] + tol)]
             if outside:
                 a, e0, e1 = outside[0]
-                chk.fail(at("layers" if it.layers is not None else "normal"),
-                         f"the patch and its buffer ({patch.layers} layers, {patch.buffer_length:.4g} m behind it) "
+                place = "points" if it.shape in ("segment", "polygon") else "center"
+                chk.fail(at("layers" if it.layers is not None else place),
+                         f"the patch and its buffer ({patch.layers} layers, {patch.buffer_length:.4g} m deep behind it) "
                          f"inside the domain; along axis {'xyz'[a]} they span {e0:.6g} .. {e1:.6g} m, the domain "
                          f"{lo[a]:g} .. {hi[a]:g} m (enlarge [domain] min/max)", show_got=False)
 
 
 def with_buffers(cfg, patches, x0, v0, rho0, temp0, warnings):
     """The seeded fluid without the lattice points inside a buffer, then each patch's buffer
-    elements (inlets: the velocity, density and temperature at t = 0; outlets: at rest, the
-    outlet's density or rho0, the fluid's initial temperature), and the zone of each."""
+    elements (inlets: the velocity, density and temperature at t = 0; outlets: only behind
+    the fluid in front of them, within a spacing, with its mean velocity, the outlet's density
+    or rho0, the fluid's initial temperature), and the zone of each."""
     fl = cfg.fluid
     keep = np.ones(len(x0), bool)
     for p in patches:
@@ -371,6 +378,10 @@ def with_buffers(cfg, patches, x0, v0, rho0, temp0, warnings):
         else:  # moving on as the fluid in front of it starts (frozen: it keeps that velocity)
             d = (xs[0] - p.center) @ p.normal
             front = (d >= 0) & (d < p.buffer_length) & within(p, xs[0])
+            lines = _occupied_lines(p, xs[0][front], cfg.method.element_size)
+            filled = np.array([tuple(cell) in lines for cell in _line_cells(p, pts, cfg.method.element_size)], bool)
+            pts = pts[filled]  # an outlet's buffer starts filled only behind the fluid in front of it
+            rho = rho[filled]
             vel = np.tile(vs[0][front].mean(axis=0) if front.any() else np.zeros(len(p.normal)), (len(pts), 1))
             if c.pressure is not None:
                 rho = density_from_pressure(np.full(len(pts), c.pressure), fl.density, fl.sound_speed,
@@ -383,6 +394,20 @@ def with_buffers(cfg, patches, x0, v0, rho0, temp0, warnings):
         zs.append(np.full(len(pts), k if p.kind == INLET else k + len(patches)))  # (openings.zones: the start's)
     return (np.concatenate(xs), np.concatenate(vs), np.concatenate(rs), np.concatenate(ts),
             np.concatenate(zs).astype(np.int32))
+
+
+def _line_cells(p, x, s0) -> np.ndarray:
+    """(N, D-1) integer cells of s0 of points x along the patch's tangents."""
+    return np.floor(p.lateral(x) / s0).astype(int)
+
+
+def _occupied_lines(p, x, s0) -> set:
+    """The tangential cells (and their neighbours) that hold one of the points x."""
+    cells = set()
+    for c in _line_cells(p, x, s0):
+        for off in np.ndindex(*(3,) * len(c)):
+            cells.add(tuple(int(a) + int(o) - 1 for a, o in zip(c, off)))
+    return cells
 
 
 def within(p, x) -> np.ndarray:
@@ -402,8 +427,7 @@ def state_capacity(cfg, patches, n_start: int, zone0) -> int:
     given capacity cannot hold the start, or the inflow of a case without outlets."""
     if not patches:
         return n_start
-    n_fluid = int(np.sum(zone0 == FLUID))
-    estimate = estimated_capacity(cfg, n_fluid, patches)
+    estimate = estimated_capacity(cfg, n_start, patches)
     given = cfg.domain.capacity
     if given is None:
         return max(estimate, n_start)

@@ -14,7 +14,9 @@ At the end of each step (after the shifting, before the next step is chosen), pe
   into fluid and is counted; a new buffer element is seeded a buffer length L upstream on
   the same line, numbered on from the largest id;
 - any other inlet buffer element gets the imposed velocity U(t) f(r) n, density, temperature;
-- an outlet buffer element beyond the buffer (d < -L) is removed; one back in front of its
+- a buffer element outside the domain box, or an outlet's beyond its buffer (d < -L), is
+  removed (its position made NaN: the next step's binning drops it, and the host's read-outs
+  leave it out until then, :meth:`ParticleState.live`); an outlet buffer element back in front of its
   patch (d >= 0) is fluid again (and counted back); the others keep their velocity
   (frozen) and take the outlet's density;
 - a fluid element behind a patch (-L < d < 0, within its extent) joins its buffer and is
@@ -79,6 +81,7 @@ class OpenBoundaries:
         self.progress = ti.Vector.field(3, real, n)  # see inlet_progress
         self.next_id = ti.field(ti.i32, ())
         self.overflow = ti.field(ti.i32, ())
+        self.pending = ti.field(ti.i32, ())  # elements removed by the last pass, dropped by the next binning
         g = np.asarray(cfg.fluid.gravity, float)
         self.up = tuple(float(c) for c in (-g / np.linalg.norm(g) if np.linalg.norm(g) > 0 else np.zeros(dim)))
         self.g_norm = float(np.linalg.norm(g))
@@ -176,12 +179,17 @@ class OpenBoundaries:
         st = self.state
         n = st.n_active[None]
         self.overflow[None] = 0
+        self.pending[None] = 0
+        if ti.static(self.grid.stable):  # seeds in index order, so that a CPU run repeats bit for bit
+            ti.loop_config(serialize=True)
         for i in range(n):
             zone = st.zone[i]
             if zone >= 0:
                 z = zone % self.n_zones
                 d = self.signed_distance(z, st.x[i])
-                if self.kind[z] == INLET:
+                if not self.grid.in_domain(st.x[i]):  # an outlet's buffer element carried out sideways
+                    self._remove(i, z)
+                elif self.kind[z] == INLET:
                     if d >= 0.0:
                         self._enter(i, z, zone == z)
                     else:
@@ -259,6 +267,7 @@ class OpenBoundaries:
     def _remove(self, i, z):
         st = self.state
         self.removed[z] += 1
+        self.pending[None] += 1
         st.x[i] = ti.Vector([ti.math.nan] * self.dim)  # the next binning drops it
 
     @ti.func

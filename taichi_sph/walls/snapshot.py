@@ -27,6 +27,9 @@ class ContactSnapshot:
         st = self.state
         walls = self.interaction.walls
         for i in range(st.n_active[None]):
+            if ti.static(st.zoned):
+                if st.zone[i] >= 0:  # an open boundary's buffer: the walls leave it alone
+                    continue
             v_half = st.v[i] - half_dt * st.a[i]
             if ti.static(st.history):
                 v_half = st.v_prev[i]

@@ -170,6 +170,9 @@ class WallProbeSet:
             for k in range(self.n):
                 if (st.x[i] - self.centre[k]).norm_sqr() < self.reach2[k]:
                     near = 1
+            if ti.static(st.zoned):
+                if st.zone[i] >= 0:  # an open boundary's buffer: the walls leave it alone
+                    near = 0
             if near:
                 v_half = st.v[i] - half_dt * st.a[i]
                 if ti.static(st.history):  # the Verlet integrator's forces saw v(n-1)
