@@ -61,6 +61,11 @@ IMPACT_TOL = 0.15  # tests/test_spheric2.py: SPHERIC Test 2, impact time at P1 i
 PLATEAU_TOL = 0.20  # tests/test_spheric2.py: P1's mean pressure over the plateau, relative to the experiment's
 GAUGE_WINDOW = 0.010  # s: the running mean a gauge signal is read through (the impact's spikes are ~1 ms)
 IMPACT_LEVEL = 0.25  # of rho g H: the impact is the first sample above this
+OPEN_INFLOW_TOL = 0.01  # tests/test_open_boundaries.py: an inlet's mass flow against rho0 U A
+OPEN_BALANCE_TOL = 0.005  # same: fluid mass change against in - out, of the mass that passed
+OPEN_CENTRELINE_TOL = 0.02  # same, open Poiseuille: centreline speed against 1.5 U
+OPEN_GRADIENT_TOL = 0.05  # same, open Poiseuille: dp/dx against -12 mu U / H^2
+OPEN_SETTLE_S = 1.5  # s after the inflow's ramp (2.4 viscous decay times of the shipped case) before the mean
 
 
 def load_martin_moyce(path) -> tuple[np.ndarray, np.ndarray]:
@@ -463,6 +468,45 @@ def compare_heat_balance(run_dir) -> dict:
             "rise_over_heat": rise / total if total else float("nan")}
 
 
+def compare_open_poiseuille(run_dir) -> dict:
+    """Open plane Poiseuille flow (cases/poiseuille_open_2d.toml): the means after the inflow has
+    settled (OPEN_SETTLE_S after the last row of its velocity table, or after its start) of the
+    centreline probe's speed, the pressure gradient fitted through the pressure probes (by x),
+    and the inlet's mass flow; and the summary's mass balance."""
+    from .config import load
+
+    run_dir = Path(run_dir)
+    case = load(run_dir / "case.toml")
+    inlet = case.inlets[0]
+    (x0, y0), (x1, y1) = inlet.points
+    gap = float(np.hypot(x1 - x0, y1 - y0))
+    if inlet.velocity_table is not None:
+        u_mean, ramp = inlet.velocity_table[-1][1], inlet.velocity_table[-1][0]
+    else:
+        u_mean, ramp = (inlet.velocity if inlet.velocity is not None else inlet.flow_rate / gap), inlet.start_time
+    start = ramp + OPEN_SETTLE_S
+    probes = [r for r in read_rows(run_dir / "probes.csv") if r["time"] > start]
+    if not probes:
+        raise ValueError(f"{run_dir / 'probes.csv'}: no rows after t = {start:g} s (the inflow settles by then)")
+    centre = next(p for p in case.probes if p.quantity == "velocity")
+    gauges = sorted((p for p in case.probes if p.quantity == "pressure"), key=lambda p: p.position[0])
+    u_c = float(np.mean([r[f"{centre.name}.x"] for r in probes]))
+    xs = [g.position[0] for g in gauges]
+    ps = [float(np.mean([r[g.name] for r in probes])) for g in gauges]
+    slope = float(np.polyfit(xs, ps, 1)[0])
+    mu = case.fluid.viscosity
+    flows = [r for r in read_rows(run_dir / "boundaries.csv") if r["time"] > start]
+    inflow = float(np.mean([r[f"{inlet.name}.mass_flow"] for r in flows]))
+    summary = json.loads((run_dir / "summary.json").read_text())
+    return {"window": (start, probes[-1]["time"]), "u_mean": u_mean, "gap": gap,
+            "centre": u_c, "centre_ratio": u_c / (1.5 * u_mean),
+            "gradient": slope, "gradient_exact": -12 * mu * u_mean / gap ** 2,
+            "gradient_ratio": slope / (-12 * mu * u_mean / gap ** 2),
+            "inflow": inflow, "inflow_ratio": inflow / (case.fluid.density * u_mean * gap),
+            "balance_error": float(summary.get("mass_balance_error", float("nan"))),
+            "lost": int(summary.get("particles_lost", 0))}
+
+
 # --- the verdicts of `taichi-sph validate` ----------------------------------------------------
 
 
@@ -721,6 +765,24 @@ def _spheric2(run_dir: Path, case, data: Path) -> Report:
     return rep
 
 
+def _open_poiseuille(run_dir: Path, case, data: Path) -> Report:
+    r = compare_open_poiseuille(run_dir)
+    rep = Report(case.case.name, f"Open plane Poiseuille flow, gap H = {r['gap']:g} m, mean inflow U = "
+                                 f"{r['u_mean']:g} m/s, means over {r['window'][0]:g} s < t <= "
+                                 f"{r['window'][1]:g} s:", result=r)
+    rep.lines.append(f"  centreline {r['centre']:.5g} m/s vs 1.5 U = {1.5 * r['u_mean']:.5g}; dp/dx "
+                     f"{r['gradient']:.5g} Pa/m vs -12 mu U / H^2 = {r['gradient_exact']:.5g}; inflow "
+                     f"{r['inflow']:.5g} kg/s per m; mass balance error {r['balance_error']:.2g}, {r['lost']} lost")
+    rep.checks = [
+        ratio("centreline speed vs 1.5 U", r["centre_ratio"], OPEN_CENTRELINE_TOL),
+        ratio("pressure gradient vs -12 mu U / H^2", r["gradient_ratio"], OPEN_GRADIENT_TOL),
+        ratio("inflow vs rho0 U H", r["inflow_ratio"], OPEN_INFLOW_TOL),
+        Check("mass balance error (of the mass that passed)", r["balance_error"], f"{r['balance_error']:.2g}",
+              f"within +-{OPEN_BALANCE_TOL:g}", bool(abs(r["balance_error"]) <= OPEN_BALANCE_TOL)),
+    ]
+    return rep
+
+
 VALIDATION_CASES = {  # case name: its comparison (the shipped cases/NAME.toml)
     "dam_break_2d": _dam_break,
     "hydrostatic_tank_2d": _hydrostatic,
@@ -734,6 +796,7 @@ VALIDATION_CASES = {  # case name: its comparison (the shipped cases/NAME.toml)
 # in the minutes its quick mode has (`taichi-sph validate` compares them as the others)
 LONG_CASES = {
     "spheric2_3d": _spheric2,
+    "poiseuille_open_2d": _open_poiseuille,  # 5 s of flow; verify's quick mode has no coarse version yet
 }
 COMPARISONS = {**VALIDATION_CASES, **LONG_CASES}
 

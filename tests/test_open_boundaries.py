@@ -20,10 +20,11 @@ from taichi_sph.errors import CaseError
 from taichi_sph.openings.patches import inflow_volume, patches_of, speed
 
 ROOT = Path(__file__).resolve().parents[1]
-INFLOW_TOL = 0.01  # measured mass flow against rho U A (the bound)
-BALANCE_TOL = 0.005  # fluid mass change against in - out, of the mass that passed
-CENTRELINE_TOL = 0.02  # open Poiseuille: centreline speed against 1.5 U
-GRADIENT_TOL = 0.05  # open Poiseuille: dp/dx against -12 mu U / H^2
+from taichi_sph.validation import OPEN_BALANCE_TOL as BALANCE_TOL
+from taichi_sph.validation import OPEN_CENTRELINE_TOL as CENTRELINE_TOL
+from taichi_sph.validation import OPEN_GRADIENT_TOL as GRADIENT_TOL
+from taichi_sph.validation import OPEN_INFLOW_TOL as INFLOW_TOL
+from taichi_sph.validation import evaluate
 
 U_JET = 0.5  # m/s
 JET_2D = {  # two 2D inlets side by side into an empty box, without gravity or walls
@@ -281,6 +282,17 @@ def test_open_poiseuille_mass_balance(open_poiseuille):
     late = [r for r in rows if float(r["time"]) > 3.0]
     inflow = np.mean([float(r["inflow.mass_flow"]) for r in late])
     assert abs(inflow / (1000.0 * 0.01 * 0.05) - 1) < INFLOW_TOL, inflow
+
+
+@pytest.mark.validation
+def test_validate_compares_the_open_poiseuille_run(open_poiseuille):
+    sim, summary, out = open_poiseuille
+    rep = evaluate(out)
+    assert [c.passed for c in rep.checks] == [True] * 4
+    r = rep.result
+    assert r["window"][0] == pytest.approx(3.0) and r["window"][1] == pytest.approx(6.0)
+    rows = [row for row in csv.DictReader((out / "probes.csv").open()) if float(row["time"]) > 3.0]
+    assert r["centre"] == pytest.approx(np.mean([float(row["u_centre.x"]) for row in rows]))
 
 
 # --- heat ------------------------------------------------------------------------------------
