@@ -10,7 +10,8 @@ end time) is reused instead (without it the runs go into a temporary directory).
 prints ``taichi-sph validate`` of each run (exit status 1 when a check failed) and draws
 docs/images/validation_*.png (640 x 420 px: dam_break, hydrostatic_tank, poiseuille, couette,
 turbulent_channel, heated_plate, heated_channel; with ``--cases spheric2_3d`` also
-spheric2_3d, 12 min) against the references in cases/data/.
+spheric2_3d, 12 min, and ``thermal_entry_2d`` thermal_entry, 1 min; ``poiseuille_open_2d``
+has no plot, only its report) against the references in cases/data/.
 The plots are :mod:`taichi_sph.validation_plots`' (``taichi-sph validate RUN_DIR --plot``
 draws the same for one run; ``taichi-sph verify --full`` runs all the cases on a Dask cluster
 and writes them into its report).  The runs take 6 s to
@@ -33,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")  # as the CLI: no Taichi banner between the reports
 
 from taichi_sph import validation as V  # noqa: E402
-from taichi_sph.validation_plots import plot_run  # noqa: E402
+from taichi_sph.validation_plots import PLOTS, plot_run  # noqa: E402
 
 CASES = ("dam_break_2d", "hydrostatic_tank_2d", "poiseuille_2d", "couette_2d", "turbulent_channel_2d",
          "heated_plate_2d", "heated_channel_2d")
@@ -78,6 +79,8 @@ def main(argv=None) -> int:
         report = V.evaluate(run_dir)
         print(report.text())
         status |= 0 if report.passed else 1
+        if case not in PLOTS:
+            continue
         path = plot_run(run_dir, args.out / f"validation_{case.removesuffix('_2d')}.png", report)
         print(f"  wrote {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path} ({path.stat().st_size // 1024} kB)")
     return status

@@ -18,6 +18,7 @@ from .equations.shifting import ParticleShifting
 from .integrator import Midpoint, Stepper
 from .kernels import SmoothingKernel
 from .neighbors import CellGrid
+from .openings.patch_heat import PatchConduction
 from .openings.patches import patches_of, state_capacity, with_buffers
 from .openings.zones import OpenBoundaries
 from .parameters import Constants, Parameters
@@ -124,8 +125,10 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
     shifting = None
     if cfg.method.particle_shifting > 0.0:
         shifting = ParticleShifting(consts, state, grid, kernel, interaction, cfg.method.particle_shifting, real)
-    scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction,
-                          **({"shifting": shifting} if shifting is not None else {}))
+    extras = {"shifting": shifting} if shifting is not None else {}
+    if patches and thermal:
+        extras["patch_heat"] = PatchConduction(len(patches), consts, params, state, real)
+    scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction, **extras)
     openings = None
     if patches:
         openings = OpenBoundaries(consts, params, state, grid, kernel, scheme.eos, patches, cfg, real)

@@ -16,7 +16,8 @@
     DIR/wall_poses.csv              per frame: frame, time, per wall rotation (3x3) and translation
     DIR/boundaries.csv              with inlets or outlets: time, per open boundary mass flow
                                     [kg/s], volume flow [m3/s], elements through it, enthalpy
-                                    flow [W] (thermal model)     every history interval
+                                    flow and conduction across it [W] (thermal model)
+                                    every history interval
     DIR/geometry/open_<name>.vtp    each inlet's and outlet's edge; geometry/open_boundaries.json
     DIR/summary.json                how the run went: "running" while it runs (a killed run
                                     leaves it so), then why it stopped (also on failure)
@@ -229,7 +230,7 @@ class RunRecorder:
         self._walls = self._log("walls.csv", ["time"] + wall_columns, rows, resume is not None)
         self._boundaries = None
         if sim.patches:
-            quantities = BOUNDARY_QUANTITIES + (("enthalpy_flow",) if sim.thermal else ())
+            quantities = BOUNDARY_QUANTITIES + (("enthalpy_flow", "conduction") if sim.thermal else ())
             columns = ["time"] + [f"{p.name}.{q}" for p in sim.patches for q in quantities]
             self._boundaries = self._log("boundaries.csv", columns, rows, resume is not None)
             self._last_totals = (resume or {}).get("boundary_totals")  # [time, {name: totals}] of the last row
@@ -386,6 +387,7 @@ class RunRecorder:
         """One row of ``boundaries.csv``: per open boundary the flows since the last row (the
         first row: zero) and the elements through it since t = 0."""
         totals = sim.boundary_totals()
+        conduction = sim.boundary_conduction()
         last = self._last_totals
         dt = sim.time - last[0] if last is not None else 0.0
         row = [t]
@@ -395,7 +397,7 @@ class RunRecorder:
             rate = (lambda q: (now[q] - before[q]) / dt) if dt > 0 else (lambda q: 0.0)
             row += [fmt(rate("mass")), fmt(rate("volume")), str(now["elements"])]
             if sim.thermal:
-                row.append(fmt(rate("enthalpy")))
+                row += [fmt(rate("enthalpy")), fmt(conduction[p.name])]
         self._boundaries.write_row(row)
         self._last_totals = [float(sim.time), totals]
 

@@ -71,6 +71,7 @@ class Simulation:
         self.openings = parts.openings  # taichi_sph.openings.zones.OpenBoundaries, or None
         self.patches = parts.patches or []
         self.balance = Balance(self.openings, self.patches, self.consts, self.params) if self.openings else None
+        self._patch_heat = getattr(parts.scheme, "patch_heat", None)  # thermal runs with open boundaries
         self._speeds = None  # the inlet speeds last sent to the device
         self._reach = parts.reach
         self.warnings: list[str] = parts.warnings  # things the user should know; the CLI prints them
@@ -418,6 +419,14 @@ class Simulation:
         what has passed it since t = 0, net (inlets: in, outlets: out; 2D: per m depth), see
         :mod:`taichi_sph.openings.balance`."""
         return self.balance.totals() if self.balance is not None else {}
+
+    def boundary_conduction(self) -> dict:
+        """{open boundary name: heat conducted from its buffer into the fluid [W] (2D: W per
+        m depth)} of the last rate evaluation, as :meth:`wall_heat` is; empty without open
+        boundaries or the thermal model (:mod:`taichi_sph.openings.patch_heat`)."""
+        if self._patch_heat is None:
+            return {}
+        return dict(zip((p.name for p in self.patches), self._patch_heat.watts().tolist()))
 
     def positions(self) -> np.ndarray:
         """(N, D) positions [m] of the live elements (cell order, changes every step)."""

@@ -66,6 +66,13 @@ OPEN_BALANCE_TOL = 0.005  # same: fluid mass change against in - out, of the mas
 OPEN_CENTRELINE_TOL = 0.02  # same, open Poiseuille: centreline speed against 1.5 U
 OPEN_GRADIENT_TOL = 0.05  # same, open Poiseuille: dp/dx against -12 mu U / H^2
 OPEN_SETTLE_S = 1.5  # s after the inflow's ramp (2.4 viscous decay times of the shipped case) before the mean
+NUSSELT_TOL = 0.05  # tests/test_thermal_entry.py: developed Nu against 7.541 (Shah & London, parallel plates)
+ENTRY_ENERGY_TOL = 0.02  # same: fluid energy change against enthalpy in - out + wall heat + patch conduction,
+# of the wall heat
+NUSSELT_T = 7.541  # developed Nu = h 2H / k between plates at one temperature, Pe -> infinity
+ENTRY_FROM_H = 1.5  # the thermal entry: Nu fitted from 1.5 H past the inlet (developed: ~1 H at Pe_H = 30) ...
+ENTRY_TO_H = 2.0  # ... to 2 H before the outlet
+ENTRY_SLAB_S0 = 5  # slabs 5 element sizes wide, across the channel, for the mixing-cup temperature
 
 
 def load_martin_moyce(path) -> tuple[np.ndarray, np.ndarray]:
@@ -507,6 +514,134 @@ def compare_open_poiseuille(run_dir) -> dict:
             "lost": int(summary.get("particles_lost", 0))}
 
 
+def graetz_decay(pe_h: float, n: int = 400) -> float:
+    """lambda H of the developed temperature between plates at one temperature, with axial
+    conduction: T_w - T = f(y) exp(-lambda x) in u(y) dT/dx = alpha (T_xx + T_yy) with the
+    parabolic u of mean U, Pe_H = U H / alpha; f'' + (lambda Pe_H u/U + lambda^2) f = 0 (y, x
+    in units of H), f = 0 on both plates.  Bisection on the smallest eigenvalue of the
+    finite-difference operator (second order, n points across)."""
+    h = 1.0 / (n + 1)
+    y = h * np.arange(1, n + 1)
+    u = 6.0 * y * (1.0 - y)
+    lap = (np.diag(np.full(n, 2.0)) - np.diag(np.ones(n - 1), 1) - np.diag(np.ones(n - 1), -1)) / h ** 2
+
+    def lowest(lam):
+        return np.linalg.eigvalsh(lap - np.diag(lam * pe_h * u + lam ** 2))[0]
+
+    lo, hi = 0.0, 1.0
+    while lowest(hi) > 0.0:
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if lowest(mid) > 0.0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def nusselt_of_decay(lam_h: float, pe_h: float) -> float:
+    """Nu = h 2H / k of a developed decay theta_b ~ exp(-lambda x) between two heated plates:
+    a slice's heat balance 2 q = rho c_p U H lambda theta_b + k H lambda^2 theta_b (advection
+    and axial conduction) with q = h theta_b gives Nu = Pe_H (lambda H) + (lambda H)^2."""
+    return pe_h * lam_h + lam_h ** 2
+
+
+def compare_thermal_entry(run_dir) -> dict:
+    """The thermal entry (cases/thermal_entry_2d.toml): a developed flow of mean speed U
+    between plates H apart at T_w, entering at T_in.  Per frame after the start-up, the
+    mixing-cup temperature T_b = sum u T / sum u of the fluid in slabs ENTRY_SLAB_S0 s0 wide,
+    ln(T_w - T_b) fitted linearly from ENTRY_FROM_H H past the inlet to ENTRY_TO_H H before
+    the outlet gives the decay lambda and Nu (:func:`nusselt_of_decay`); the frames' mean
+    against NUSSELT_T, and lambda H against :func:`graetz_decay` (exact at this Pe_H).  The
+    energy balance over the same time: the fluid's sum m c_p (T - T_ref) from the first to
+    the last frame against the integrals (trapezoid over the history rows) of the enthalpy
+    flows, the walls' heat and the conduction across the patches.  The start-up ends when
+    the fluid that entered after the inflow's ramp has passed the fitted range's end."""
+    from .config import load
+
+    run_dir = Path(run_dir)
+    case = load(run_dir / "case.toml")
+    if not case.thermal.enabled or not case.inlets or not case.outlets:
+        raise ValueError(f"{case.source}: expected a thermal run with an inlet and an outlet")
+    inlet, outlet = case.inlets[0], case.outlets[0]
+    hot = [w for w in case.walls if w.temperature is not None]
+    if not hot or len({w.temperature for w in hot}) != 1:
+        raise ValueError(f"{case.source}: expected walls at one fixed temperature")
+    t_wall = float(hot[0].temperature)
+    p0, p1 = (np.asarray(p, float) for p in inlet.points)
+    gap = float(np.linalg.norm(p1 - p0))
+    normal = np.asarray(inlet.normal, float) / np.linalg.norm(inlet.normal)
+    length = float(np.dot(np.asarray(outlet.points[0], float) - p0, normal))
+    if inlet.velocity_table is not None:
+        u_mean, ramp = inlet.velocity_table[-1][1], inlet.velocity_table[-1][0]
+    else:
+        u_mean, ramp = (inlet.velocity if inlet.velocity is not None else inlet.flow_rate / gap), inlet.start_time
+    fl = case.fluid
+    alpha = fl.thermal_conductivity / (fl.density * fl.specific_heat)
+    pe_h = u_mean * gap / alpha
+    s0 = case.method.element_size
+    lo, hi = ENTRY_FROM_H * gap, length - ENTRY_TO_H * gap
+    edges = np.arange(lo, hi + 1e-9 * gap, ENTRY_SLAB_S0 * s0)
+    if len(edges) < 4:
+        raise ValueError(f"{case.source}: the channel is too short for the fit (from {ENTRY_FROM_H:g} H past the "
+                         f"inlet to {ENTRY_TO_H:g} H before the outlet)")
+    settled = ramp + hi / u_mean
+    mass = fl.density * s0 ** case.case.dimension
+    t_ref = fl.initial_temperature
+    frames, energy = [], []
+    for t, x, d in _frame_data(run_dir, "temperature", "velocity", "zone"):
+        fluid = d["zone"] < 0
+        temp = d["temperature"][fluid].astype(float)
+        energy.append((t, mass * fl.specific_heat * float(np.sum(temp - t_ref))))
+        if t < settled - 1e-9:
+            continue
+        dim = len(normal)  # the frames' points are 3D
+        along = (x[fluid, :dim] - p0) @ normal
+        u = d["velocity"][fluid, :dim] @ normal
+        slab = np.digitize(along, edges) - 1
+        centres, theta = [], []
+        for k in range(len(edges) - 1):
+            mine = slab == k
+            flux = float(np.sum(u[mine]))
+            if flux > 0.0:
+                centres.append(0.5 * (edges[k] + edges[k + 1]))
+                theta.append(t_wall - float(np.sum(u[mine] * temp[mine])) / flux)
+        theta = np.asarray(theta)
+        if len(theta) < 3 or np.any(theta <= 0.0):
+            raise ValueError(f"{run_dir}: frame at t = {t:g} s: the fluid is not below the wall temperature "
+                             f"over the fitted range")
+        slope, offset = np.polyfit(centres, np.log(theta), 1)
+        frames.append((t, -float(slope) * gap))
+        last = (np.asarray(centres), theta, float(offset))
+    if not frames:
+        raise ValueError(f"{run_dir}: no frame after t = {settled:g} s (the start-up): run the case to its end time")
+    lam_h = float(np.mean([f[1] for f in frames]))
+    nusselt = float(np.mean([nusselt_of_decay(f[1], pe_h) for f in frames]))
+    exact = graetz_decay(pe_h)
+    t0 = frames[0][0]
+    t1 = energy[-1][0]
+    e0 = next(e for t, e in energy if abs(t - t0) < 1e-9)
+
+    def integral(path, columns):
+        rows = [r for r in read_rows(path) if t0 - 1e-9 <= r["time"] <= t1 + 1e-9]
+        t = np.array([r["time"] for r in rows])
+        return {c: float(np.trapezoid([r[c] for r in rows], t)) for c in columns}
+
+    names = [p.name for p in (*case.inlets, *case.outlets)]
+    flows = integral(run_dir / "boundaries.csv", [f"{n}.{q}" for n in names for q in ("enthalpy_flow", "conduction")])
+    enthalpy = (sum(flows[f"{p.name}.enthalpy_flow"] for p in case.inlets)
+                - sum(flows[f"{p.name}.enthalpy_flow"] for p in case.outlets))
+    conduction = sum(flows[f"{n}.conduction"] for n in names)
+    heat = sum(integral(run_dir / "walls.csv", [f"{w.name}.heat" for w in case.walls]).values())
+    change = energy[-1][1] - e0
+    residual = change - (enthalpy + heat + conduction)
+    return {"window": (t0, t1), "frames": len(frames), "gap": gap, "u_mean": u_mean, "pe_h": pe_h,
+            "fit_range": (lo, hi), "lambda_h": lam_h, "lambda_h_exact": exact,
+            "lambda_ratio": lam_h / exact, "nusselt": nusselt, "nusselt_ratio": nusselt / NUSSELT_T,
+            "nusselt_exact": nusselt_of_decay(exact, pe_h),
+            "energy_change": change, "enthalpy_net": enthalpy, "wall_heat": heat, "patch_conduction": conduction,
+            "energy_error": residual / heat if heat else float("nan"),
+            "last_frame": {"x": last[0], "theta": last[1], "fit_offset": last[2], "t_wall": t_wall}}
+
+
 # --- the verdicts of `taichi-sph validate` ----------------------------------------------------
 
 
@@ -783,6 +918,26 @@ def _open_poiseuille(run_dir: Path, case, data: Path) -> Report:
     return rep
 
 
+def _thermal_entry(run_dir: Path, case, data: Path) -> Report:
+    r = compare_thermal_entry(run_dir)
+    rep = Report(case.case.name, f"Thermal entry between plates H = {r['gap']:g} m apart, U = {r['u_mean']:g} m/s, "
+                                 f"Pe_H = {r['pe_h']:.3g}; Nu from the decay of T_w - T_b over "
+                                 f"{r['fit_range'][0]:g} m < x < {r['fit_range'][1]:g} m, {r['frames']} frames of "
+                                 f"{r['window'][0]:g} s <= t <= {r['window'][1]:g} s:", result=r)
+    rep.lines.append(f"  Nu {r['nusselt']:.4g} vs {NUSSELT_T} (Pe -> infinity; {r['nusselt_exact']:.4g} at this Pe_H); "
+                     f"lambda H {r['lambda_h']:.4g} vs {r['lambda_h_exact']:.4g}; energy change "
+                     f"{r['energy_change']:.4g} J/m vs enthalpy in - out {r['enthalpy_net']:.4g} + wall heat "
+                     f"{r['wall_heat']:.4g} + patch conduction {r['patch_conduction']:.4g}")
+    rep.checks = [
+        ratio(f"developed Nu vs {NUSSELT_T}", r["nusselt_ratio"], NUSSELT_TOL),
+        info("decay lambda H vs the developed mode at this Pe_H", r["lambda_ratio"] - 1.0,
+             _pct(r["lambda_ratio"] - 1.0, True), "graetz_decay: the same flow with axial conduction"),
+        Check("energy balance error (of the wall heat)", r["energy_error"], _pct(r["energy_error"], True),
+              f"within +-{_pct(ENTRY_ENERGY_TOL)}", bool(abs(r["energy_error"]) <= ENTRY_ENERGY_TOL)),
+    ]
+    return rep
+
+
 VALIDATION_CASES = {  # case name: its comparison (the shipped cases/NAME.toml)
     "dam_break_2d": _dam_break,
     "hydrostatic_tank_2d": _hydrostatic,
@@ -797,6 +952,7 @@ VALIDATION_CASES = {  # case name: its comparison (the shipped cases/NAME.toml)
 LONG_CASES = {
     "spheric2_3d": _spheric2,
     "poiseuille_open_2d": _open_poiseuille,  # 5 s of flow; verify's quick mode has no coarse version yet
+    "thermal_entry_2d": _thermal_entry,  # 20 s of flow
 }
 COMPARISONS = {**VALIDATION_CASES, **LONG_CASES}
 

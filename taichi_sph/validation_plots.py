@@ -297,6 +297,22 @@ def plot_heated_channel(run_dir: Path, report, out: Path) -> None:
            "Heated channel: energy balance of the turbulent thermal wall function", title_size=10)
 
 
+def plot_thermal_entry(run_dir: Path, report, out: Path) -> None:
+    r = report.result
+    last = r["last_frame"]
+    gap = r["gap"]
+    x = np.linspace(float(last["x"][0]), float(last["x"][-1]), 50)
+    fig, ax = figure()
+    ax.semilogy(last["x"] / gap, last["theta"], "o", color="tab:red", mfc="none",
+                label=f"T_w - T_b, mixing cup of slabs (frame at t = {r['window'][1]:g} s)")
+    ax.semilogy(x / gap, np.exp(last["fit_offset"] - r["lambda_h"] * x / gap), "-", color="tab:red", lw=1,
+                label=f"fit, mean of {r['frames']} frames: Nu = {r['nusselt']:.4g} ({100 * (r['nusselt_ratio'] - 1):+.2f} %)")
+    ax.semilogy(x / gap, np.exp(last["fit_offset"] - r["lambda_h_exact"] * x / gap), "--", color="k", lw=1,
+                label=f"developed mode at Pe_H = {r['pe_h']:.3g}: Nu = {r['nusselt_exact']:.4g}")
+    finish(fig, ax, out, "thermal_entry", "x / H", "T_w - T_b [K]",
+           f"Thermal entry: Nu against {V.NUSSELT_T}; energy balance {100 * r['energy_error']:+.2f} % of the wall heat")
+
+
 def plot_spheric2(run_dir: Path, report, out: Path) -> None:
     """P1's signals (wall probe raw and through the running mean, element probe through the
     mean) against t*, with the experiment's impact time and plateau."""
@@ -336,6 +352,7 @@ PLOTS = {
     "heated_plate_2d": plot_heated_plate,
     "heated_channel_2d": plot_heated_channel,
     "spheric2_3d": plot_spheric2,
+    "thermal_entry_2d": plot_thermal_entry,
 }
 
 

@@ -312,7 +312,7 @@ HOT_JET_2D = {  # a 2D water jet onto a hot plate, draining through an outlet un
     "outlets": [{"name": "drain", "shape": "segment", "points": [[-0.4, -0.01], [0.4, -0.01]],
                  "normal": [0.0, 1.0]}],
 }
-ENERGY_TOL = 0.02  # the fluid's energy change against enthalpy in - out + wall heat, of the wall heat
+ENERGY_TOL = 0.02  # the fluid's energy change against enthalpy in - out + wall heat + patch conduction, of the wall heat
 
 
 def test_energy_balance_of_a_jet_on_a_hot_plate():
@@ -322,21 +322,18 @@ def test_energy_balance_of_a_jet_on_a_hot_plate():
     def energy():  # sum m c_p (T - T_ref) over the fluid [J/m]
         return m_cp * float(np.sum(sim.temperatures()[sim.zones() < 0] - 300.0))
 
-    heat = [0.0]
-
-    def add_heat(s):  # the wall heat of each step, as that step's temperature update used it
-        heat[0] += s.wall_heat()["plate"] * dt_taken[-1]
-
     sim.run(until=0.05)
     e0, h0 = energy(), {k: v["enthalpy"] for k, v in sim.boundary_totals().items()}
-    dt_taken = []
+    heat = conduction = 0.0  # [J/m] as each step's temperature update used them
     while sim.time < 0.25 - 1e-12:
-        dt_taken.append(sim.step(max_dt=0.25 - sim.time))
-        add_heat(sim)
+        dt = sim.step(max_dt=0.25 - sim.time)
+        heat += sim.wall_heat()["plate"] * dt
+        conduction += sum(sim.boundary_conduction().values()) * dt
     e1, h1 = energy(), {k: v["enthalpy"] for k, v in sim.boundary_totals().items()}
     flows = (h1["nozzle"] - h0["nozzle"]) - (h1["drain"] - h0["drain"])
-    assert heat[0] > 0 and sim.boundary_totals()["drain"]["elements"] > 0 and sim.n_lost == 0
-    residual = (e1 - e0) - (flows + heat[0])
+    assert heat > 0 and sim.boundary_totals()["drain"]["elements"] > 0 and sim.n_lost == 0
+    assert set(sim.boundary_conduction()) == {"nozzle", "drain"}
+    residual = (e1 - e0) - (flows + heat + conduction)
     # the inlet's smooth count runs ahead of or behind its whole elements by < 1 layer of 8
     phase = 8 * m_cp * abs(290.0 - 300.0)
-    assert abs(residual) < ENERGY_TOL * heat[0] + phase, (residual, heat[0], flows, e1 - e0)
+    assert abs(residual) < ENERGY_TOL * heat + phase, (residual, heat, conduction, flows, e1 - e0)

@@ -22,11 +22,13 @@ from ..walls.interaction import NO_Y_PLUS
 
 @ti.data_oriented
 class WeaklyCompressibleScheme:
-    def __init__(self, consts, params, state, grid, kernel, real, midpoint, thin_walls, walls=None, shifting=None):
+    def __init__(self, consts, params, state, grid, kernel, real, midpoint, thin_walls, walls=None, shifting=None,
+                 patch_heat=None):
         """midpoint: the integrator's half step and rho(n+1/2); thin_walls: pairs they cut
         are skipped; walls: the wall interaction, None without wall surfaces; shifting: the
         particle shifting (:mod:`.shifting`), whose concentration sums the density loop
-        takes, or None."""
+        takes, or None; patch_heat: the open boundaries' patch conduction
+        (:class:`taichi_sph.openings.patch_heat.PatchConduction`), or None."""
         self.consts = consts
         self.params = params
         self.state = state
@@ -39,6 +41,8 @@ class WeaklyCompressibleScheme:
         self.no_slip_walls = self.has_walls and walls.no_slip  # the walls keep each element's y+
         self.shifting = shifting
         self.shifted = shifting is not None
+        self.patch_heat = patch_heat
+        self.counts_patch_heat = patch_heat is not None
         # the near-wall pressure correction renormalises the pressure part of the pair sum
         self.renormalised = self.has_walls and walls.renormalised
         self.Pair = pair_type(consts.dim)
@@ -122,6 +126,8 @@ class WeaklyCompressibleScheme:
                 t.element(i)
         if ti.static(self.has_walls):
             self.walls.clear_loads()
+        if ti.static(self.counts_patch_heat):
+            self.patch_heat.clear()
 
     @ti.func
     def finish_element(self, i, acc: ti.template(), lagged: ti.template()):
@@ -229,3 +235,5 @@ class WeaklyCompressibleScheme:
             for t in ti.static(self.heat_terms):
                 q += t.pair(i, j, pr)
             acc.q += q
+            if ti.static(self.counts_patch_heat):
+                self.patch_heat.add(i, j, q)
