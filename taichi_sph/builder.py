@@ -19,7 +19,7 @@ from .integrator import Midpoint, Stepper
 from .kernels import SmoothingKernel
 from .neighbors import CellGrid
 from .openings.patch_heat import PatchConduction
-from .openings.patches import patches_of, state_capacity, with_buffers
+from .openings.patches import check_clear_of_walls, patches_of, state_capacity, with_buffers
 from .openings.zones import OpenBoundaries
 from .parameters import Constants, Parameters
 from .plan import constants_of, prepared_walls
@@ -86,10 +86,11 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
     voxelise_walls(geometry, reach, cache_dir=wall_cache)
     x0, v0, rho0, temp0 = seed(cfg, geometry, warnings)
     patches = patches_of(cfg)
+    check_clear_of_walls(cfg, patches, geometry)
     zone0 = None
     if patches:
         x0, v0, rho0, temp0, zone0 = with_buffers(cfg, patches, x0, v0, rho0, temp0, warnings)
-    n = state_capacity(cfg, patches, len(x0), zone0)
+    n = state_capacity(cfg, patches, len(x0))
     consts = constants_of(cfg, kernel)
     thermal = consts.thermal
     verlet = cfg.method.time_integrator == "verlet"
@@ -131,7 +132,7 @@ def build(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None,
     scheme = scheme_class(consts, params, state, grid, kernel, real, midpoint, thin_walls, interaction, **extras)
     openings = None
     if patches:
-        openings = OpenBoundaries(consts, params, state, grid, kernel, scheme.eos, patches, cfg, real)
+        openings = OpenBoundaries(consts, state, grid, kernel, scheme.eos, patches, cfg, real)
     stepper = Stepper(consts, params, state, grid, scheme, midpoint, real, interaction,
                       integrator=cfg.method.time_integrator, euler_interval=cfg.method.verlet_euler_interval,
                       openings=openings)

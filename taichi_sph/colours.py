@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+OPENING_COLORS = {"inlet": (0.1, 0.65, 0.2), "outlet": (0.85, 0.2, 0.15)}  # RGB of the inlets' and outlets' edges
 PERCENTILES = (1.0, 99.0)  # the robust colour range: a few splashing elements do not wash the colours out
 
 

@@ -24,7 +24,7 @@ from .errors import CaseError, WallInputError
 from .integrator import time_step_limits
 from .kernels import SmoothingKernel
 from .neighbors import GRID_BYTES_PER_PARTICLE, cell_counts, cell_grid_bytes
-from .openings.patches import INLET, patches_of, state_capacity, with_buffers
+from .openings.patches import INLET, check_clear_of_walls, patches_of, state_capacity, with_buffers
 from .output import WALL_LAW_COLUMNS, frame_bytes
 from .parameters import ETA2_FACTOR, Constants
 from .seeding import block_box, lattice_counts, seed
@@ -201,10 +201,10 @@ def output_estimate(cfg, particles: int, real_bytes: int) -> dict:
             "checkpoint_each_bytes": each, "total_bytes": n_frames * frame + history + kept * each}
 
 
-def open_boundary_info(cfg, patches, n_start: int, zone0) -> dict:
+def open_boundary_info(cfg, patches, n_start: int) -> dict:
     """{"capacity", "capacity_source", "boundaries": {name: {...}}} of a case's open boundaries
-    (n_start elements at the start, buffers included; zone0 their zones)."""
-    cap = state_capacity(cfg, patches, n_start, zone0)
+    (n_start elements at the start, buffers included)."""
+    cap = state_capacity(cfg, patches, n_start)
     return {
         "capacity": cap,
         "capacity_source": "[domain] capacity" if cfg.domain.capacity is not None else
@@ -320,8 +320,9 @@ def case_info(cfg, arch: str = "auto", precision: str = "f32", wall_cache=None) 
     openings = None
     if cfg.inlets or cfg.outlets:
         patches = patches_of(cfg)
+        check_clear_of_walls(cfg, patches, walls_for_seed)
         seeded = with_buffers(cfg, patches, *seeded, warnings)
-        openings = open_boundary_info(cfg, patches, len(seeded[0]), seeded[4])
+        openings = open_boundary_info(cfg, patches, len(seeded[0]))
     warnings += case_warnings(cfg, rest_limits(cfg, constants_of(cfg, kernel, lattice_moment=False)))
     info = info_numbers(cfg, backend.resolve(arch), precision, len(seeded[0]), note, walls, reach, openings)
     return info, warnings

@@ -78,7 +78,7 @@ from pathlib import Path
 import numpy as np
 
 from . import fields
-from .colours import PERCENTILES, nice_ticks, pad3, percentile_range
+from .colours import OPENING_COLORS, PERCENTILES, nice_ticks, pad3, percentile_range
 from .errors import RenderError, RenderWarning
 from .fields import UNITS, WALL_UNITS, field_label  # noqa: F401  (UNITS, WALL_UNITS: names kept for callers)
 
@@ -88,7 +88,6 @@ SCENE_REGION = (0.84, 0.92)  # fractions of the width and height (from the lower
 BACKGROUND = (255, 255, 255)
 NAN_COLOR = (0.62, 0.62, 0.62)
 WALL_COLOR_2D = {True: (0.25, 0.25, 0.25), False: (0.45, 0.45, 0.45)}  # closed container or not
-OPENING_COLORS = {"inlet": (0.1, 0.65, 0.2), "outlet": (0.85, 0.2, 0.15)}  # edges of inlets and outlets
 WALL_COLOR_3D = {True: (0.55, 0.60, 0.66), False: (0.50, 0.50, 0.50)}
 WALL_OPACITY_3D = {True: 0.25, False: 1.0}
 SPHERE_SCALE = math.sqrt(2.0)  # drawn diameter / s0: the circle around an element's s0 x s0 square

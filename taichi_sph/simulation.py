@@ -559,7 +559,7 @@ class Simulation:
         """Derived numbers of the case (what `taichi-sph info` prints), see :mod:`.plan`."""
         openings = None
         if self.patches:
-            openings = plan.open_boundary_info(self.config, self.patches, self.n_initial, self._initial.zone)
+            openings = plan.open_boundary_info(self.config, self.patches, self.n_initial)
         return plan.info_numbers(self.config, self.backend, backend.precision(), self.n_initial, None,
                                  self.wall_geometry, self._reach, openings)
 

@@ -8,13 +8,14 @@ the elements coloured by one field with the walls at their current pose.  It wri
 no frames, history or summary (a plain ``taichi-sph run`` does); screenshots only.
 
 Windows
-    2D: ``ti.GUI`` (Taichi's CPU-drawn window, X11 on Linux): one circle per element,
-    radius s0/2 in pixels of the view, walls as lines.  3D: GGUI (``ti.ui.Window``,
-    a lit 3D scene, needs Taichi's Vulkan backend; on a machine without a GPU Mesa's
-    lavapipe, package ``mesa-vulkan-drivers``, serves).  Where GGUI cannot start, the
-    3D view falls back to a side projection in ``ti.GUI`` (the horizontal axis against
-    the vertical one, the vertical being the axis of gravity) with a one-line note on
-    stderr; ``renderer="ggui"`` makes that an error instead.
+    2D: ``ti.GUI`` (Taichi's CPU-drawn window, X11 on Linux): one circle per element, radius
+    s0/2 in pixels of the view, walls as lines, the edges of inlets green and of outlets red
+    (as in the renderings). 3D: GGUI (``ti.ui.Window``, a lit 3D scene, needs Taichi's
+    Vulkan backend; on a machine without a GPU Mesa's lavapipe, package
+    ``mesa-vulkan-drivers``, serves). Where GGUI cannot start, the 3D view falls back to a
+    side projection in ``ti.GUI`` (the horizontal axis against the vertical one, the
+    vertical being the axis of gravity) with a one-line note on stderr; ``renderer="ggui"``
+    makes that an error instead.
 
 Keys
     space pause / resume; ``s`` or Right: one step while paused (pauses when running);
@@ -61,7 +62,7 @@ from pathlib import Path
 import numpy as np
 
 from . import fields as _fields
-from .colours import PERCENTILES, percentile_range
+from .colours import OPENING_COLORS, PERCENTILES, percentile_range
 from .errors import ViewerUnavailable
 
 FIELD_ORDER = _fields.FIELD_ORDER
@@ -231,6 +232,18 @@ def _posed_wall_segments(sim, t: float, edges: dict) -> np.ndarray:
     return np.concatenate(segs) if segs else np.zeros((0, 2, sim.dim))
 
 
+def opening_segments(sim) -> dict:
+    """{"inlet" | "outlet": (S, 2, D) world segments [m]} of the open boundaries' edges
+    (they do not move); empty without open boundaries."""
+    from .openings.patches import INLET, outline
+
+    out: dict = {}
+    for p in sim.patches:
+        pts, segs = outline(p)
+        out.setdefault("inlet" if p.kind == INLET else "outlet", []).append(pts[segs])
+    return {kind: np.concatenate(s) for kind, s in out.items()}
+
+
 # --- display checks ------------------------------------------------------------------------
 
 def _x_server_reachable(display: str) -> bool:
@@ -363,6 +376,7 @@ class _GuiRenderer:
                                     f"or under xvfb-run") from None
         self.radius_px = max(1.5, 0.5 * sim.config.method.element_size * scale)
         self._edges = {}
+        self._openings = opening_segments(sim)
 
     def to_screen(self, xy) -> np.ndarray:
         """World (N, 2) [m] -> ti.GUI coordinates in [0, 1] (y up)."""
@@ -386,6 +400,9 @@ class _GuiRenderer:
         segs = _posed_wall_segments(self.sim, self.sim.time, self._edges)
         if len(segs):
             gui.lines(self.to_screen(segs[:, 0, ax]), self.to_screen(segs[:, 1, ax]), radius=1.5, color=WALL_COLOUR)
+        for kind, segs in self._openings.items():  # inlets green, outlets red, as the renderer draws them
+            gui.lines(self.to_screen(segs[:, 0, ax]), self.to_screen(segs[:, 1, ax]), radius=2.5,
+                      color=int(to_hex([OPENING_COLORS[kind]])[0]))
         if len(positions):
             pos = positions[:, ax]
             if len(ax) == 2 and self.sim.dim == 3:  # far elements first, near ones on top
@@ -433,13 +450,17 @@ class _GguiRenderer:
             self.scene = self.window.get_scene() if hasattr(self.window, "get_scene") else ti.ui.Scene()
             self.camera = ti.ui.Camera()
             self.imgui = self.window.get_gui()
-            cap = max(1, sim.n_initial)
+            cap = max(1, sim.state.capacity)  # open boundaries: the elements grow up to it
             self.pos_f = ti.Vector.field(3, ti.f32, cap)
             self.col_f = ti.Vector.field(3, ti.f32, cap)
             self._edges = {}
             segs = _posed_wall_segments(sim, sim.time, self._edges)
             self.n_wall_vertices = 2 * len(segs)
             self.wall_f = ti.Vector.field(3, ti.f32, max(2, self.n_wall_vertices))
+            self.opening_f = {}  # kind: vertices of its edges (fixed)
+            for kind, segs in opening_segments(sim).items():
+                self.opening_f[kind] = ti.Vector.field(3, ti.f32, 2 * len(segs))
+                self.opening_f[kind].from_numpy(segs.reshape(-1, 3).astype(np.float32))
             self._panel(("", ""))  # imgui lays a window out on its first frame and draws it from the next
             if show_window:
                 self.window.show()
@@ -513,6 +534,8 @@ class _GguiRenderer:
             segs = _posed_wall_segments(self.sim, self.sim.time, self._edges)
             self.wall_f.from_numpy(segs.reshape(-1, 3).astype(np.float32))
             scene.lines(self.wall_f, width=2, color=(0.8, 0.8, 0.8), vertex_count=self.n_wall_vertices)
+        for kind, vertices in self.opening_f.items():
+            scene.lines(vertices, width=3, color=OPENING_COLORS[kind])
         self.canvas.set_background_color((0.12, 0.12, 0.12))
         self.canvas.scene(scene)
         self._panel(lines)

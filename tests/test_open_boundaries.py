@@ -130,12 +130,30 @@ def test_inlet_speed_schedules():
     (lambda r: r["inlets"][0].update(density="hydrostatic"), r"free_surface: expected this key to be set"),
     (lambda r: r["outlets"][0].update(name="flat"), r"\[\[outlets\]\] #1 \('flat'\) name: expected a name not used"),
     (lambda r: r["outlets"][0].update(velocity="zero"), r"velocity: expected one of 'frozen', 'extrapolated'"),
+    (lambda r: r["outlets"][0].update(points=[[-0.01, 0.0], [-0.01, 0.1]]),
+     r"\[\[outlets\]\] #1 \('far'\) points: expected a buffer clear of the buffer of \[\[inlets\]\] #1 \('flat'\)"),
+    (lambda r: r["inlets"][1].update(points=[[0.0, 0.05], [0.0, 0.15]]),
+     r"#2 \('curved'\) points: expected a buffer clear of the buffer of \[\[inlets\]\] #1 \('flat'\)"),
 ])
 def test_open_boundary_case_errors(change, message):
     raw = copy.deepcopy(JET_2D)
     change(raw)
     with pytest.raises(CaseError, match=message):
         validate(raw, "jet.toml")
+
+
+def test_a_patch_inside_a_wall_is_refused_before_the_run(tmp_path):
+    raw = copy.deepcopy(JET_2D)
+    raw["walls"] = [{"name": "block", "shape": "box", "min": [-0.02, -0.04], "max": [0.01, 0.05],
+                     "fluid_side": "outside"}]
+    message = r"\[\[inlets\]\] #1 \('flat'\) points: expected a patch on the fluid side of the walls; 10 of its 20"
+    with pytest.raises(CaseError, match=message):
+        Simulation.from_dict(copy.deepcopy(raw), arch="cpu")
+    case = write_case(tmp_path / "jet.toml", raw)
+    done = subprocess.run([sys.executable, "-m", "taichi_sph", "info", case], capture_output=True, text=True,
+                          timeout=300, cwd=ROOT)
+    assert done.returncode == 2 and "jet.toml: [[inlets]] #1 ('flat') points: expected a patch" in done.stderr
+    assert "Traceback" not in done.stderr
 
 
 def test_parabolic_needs_a_segment_or_disc():

@@ -375,3 +375,66 @@ def test_run_to_the_end_then_wait_for_the_window_to_close(monkeypatch, sim2d, tm
     assert r["stopped"] == "end_time" and r["message"] == f"reached the end time {end:g} s"
     assert sim2d.time == pytest.approx(end, rel=1e-9) and r["frames"] == 3
     assert r["screenshots"] == [str(shot)] and shot.is_file()
+
+
+# --- open boundaries ----------------------------------------------------------------------
+
+OPEN_2D = {  # a drop in a box with an inlet on the left and an outlet on the right
+    "case": {"name": "open_view", "dimension": 2, "end_time": 0.1, "output_interval": 0.05},
+    "domain": {"min": [-0.05, -0.05], "max": [0.45, 0.35]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 10.0, "gravity": [0.0, 0.0]},
+    "method": {"element_size": 0.01},
+    "fluid_blocks": [{"min": [0.15, 0.1], "max": [0.25, 0.2]}],
+    "inlets": [{"name": "in", "shape": "segment", "points": [[0.0, 0.0], [0.0, 0.3]], "normal": [1.0, 0.0],
+                "velocity": 0.1}],
+    "outlets": [{"name": "out", "shape": "segment", "points": [[0.4, 0.0], [0.4, 0.3]], "normal": [-1.0, 0.0]}],
+}
+
+
+def test_opening_segments_drawn_in_the_2d_view(tmp_path):
+    from taichi_sph import Simulation
+
+    sim = Simulation.from_dict(copy.deepcopy(OPEN_2D), arch="cpu")
+    segs = viewer.opening_segments(sim)
+    assert set(segs) == {"inlet", "outlet"}
+    assert np.allclose(np.sort(segs["inlet"][0, :, 1]), [0.0, 0.3]) and np.allclose(segs["inlet"][0, :, 0], 0.0)
+    assert np.allclose(segs["outlet"][0, :, 0], 0.4)
+    assert viewer.opening_segments(type("NoOpenings", (), {"patches": []})()) == {}
+    shot = tmp_path / "open.png"
+    r = run_viewer(sim, max_frames=1, screenshot=shot, show_window=False, renderer="gui", quiet=True,
+                   keys={0: [" "]})  # paused: no step kernel to compile
+    img = _image(shot).reshape(-1, 3).astype(float)
+    for kind, rgb in viewer.OPENING_COLORS.items():  # each edge: a line of a few pixels wide and ~200 long
+        near = np.linalg.norm(img - 255 * np.asarray(rgb), axis=1) < 40
+        assert near.sum() > 200, (kind, near.sum(), r["res"])
+
+
+OPEN_3D = {  # a drop in a box, a disc inlet below it and a square outlet above
+    "case": {"name": "open_view3", "dimension": 3, "end_time": 0.1, "output_interval": 0.05},
+    "domain": {"min": [-0.2, -0.2, -0.1], "max": [0.2, 0.2, 0.4]},
+    "fluid": {"density": 1000.0, "viscosity": 1e-3, "sound_speed": 10.0, "gravity": [0.0, 0.0, 0.0]},
+    "method": {"element_size": 0.02},
+    "fluid_blocks": [{"min": [-0.04, -0.04, 0.12], "max": [0.04, 0.04, 0.2]}],
+    "inlets": [{"name": "in", "shape": "disc", "center": [0.0, 0.0, 0.0], "radius": 0.12,
+                "normal": [0.0, 0.0, 1.0], "velocity": 0.1}],
+    "outlets": [{"name": "out", "shape": "rectangle", "center": [0.0, 0.0, 0.3], "size": [0.24, 0.24],
+                 "up": [1.0, 0.0, 0.0], "normal": [0.0, 0.0, -1.0]}],
+}
+
+
+@pytest.mark.validation  # a 3D build: ~10 s
+def test_opening_edges_in_the_3d_ggui_view(monkeypatch, tmp_path):
+    from taichi_sph import Simulation
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    sim = Simulation.from_dict(copy.deepcopy(OPEN_3D), arch="cpu")
+    shot = tmp_path / "open3.png"
+    try:
+        run_viewer(sim, max_frames=2, screenshot=shot, show_window=False, renderer="ggui", res=(480, 360),
+                   quiet=True, keys={0: [" "]})
+    except ViewerUnavailable as exc:
+        pytest.skip(GGUI_SKIP.format(exc))
+    img = _image(shot).reshape(-1, 3).astype(float)
+    for kind, rgb in viewer.OPENING_COLORS.items():  # lit lines: near their colour
+        near = np.linalg.norm(img - 255 * np.asarray(rgb), axis=1) < 60
+        assert near.sum() > 30, (kind, near.sum())

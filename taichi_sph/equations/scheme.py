@@ -154,6 +154,8 @@ class WeaklyCompressibleScheme:
         q = acc.q
         if ti.static(st.zoned):
             if not fluid:
+                if ti.static(self.counts_patch_heat):
+                    self.patch_heat.add_buffer(i, q)
                 a = ti.Vector.zero(float, self.consts.dim)
                 q = 0.0
                 if ti.static(self.no_slip_walls):
@@ -235,5 +237,3 @@ class WeaklyCompressibleScheme:
             for t in ti.static(self.heat_terms):
                 q += t.pair(i, j, pr)
             acc.q += q
-            if ti.static(self.counts_patch_heat):
-                self.patch_heat.add(i, j, q)

@@ -6,6 +6,12 @@ changes by that much more than the enthalpy flows and the wall heat say. This su
 patch, as the last rate evaluation saw it, so that the balance closes:
 
     d/dt sum m c_p (T - T_ref) = enthalpy in - enthalpy out + wall heat + patch conduction
+
+The pair term is antisymmetric, so the heat into the fluid from a buffer is minus the sum of
+the buffer's own (discarded) temperature rates: that sum is taken per buffer element, after
+its neighbour loop, and the pair loop is left as it is. (Pairs of two buffer elements of one
+patch cancel in it; two patches' buffers within a kernel radius of each other would count
+their exchange as conduction into the fluid.)
 """
 
 import numpy as np
@@ -27,11 +33,9 @@ class PatchConduction:
             self.rate[z] = 0.0
 
     @ti.func
-    def add(self, i, j, q):
-        """Fluid element i's temperature rate q [K/s] from buffer element j, if j is one."""
-        st = self.state
-        if st.zone[i] < 0 and st.zone[j] >= 0:
-            self.rate[st.zone[j] % self.n_zones] += self.mass * self.fluid[None].cp * q
+    def add_buffer(self, i, q):
+        """Buffer element i's temperature rate q [K/s] from its neighbours (before it is discarded)."""
+        self.rate[self.state.zone[i] % self.n_zones] -= self.mass * self.fluid[None].cp * q
 
     def watts(self) -> np.ndarray:
         return self.rate.to_numpy().astype(float)

@@ -72,6 +72,13 @@ class Patch:
         pts = np.concatenate([self.lattice - d * self.normal for d in depths])
         return pts, np.tile(self.profile, self.layers)
 
+    def in_buffer(self, x: np.ndarray) -> np.ndarray:
+        """Points x (N, D) strictly inside the buffer's prism: over the patch and between it and
+        the buffer's far side (a relative margin of 1e-6 of the depth on both)."""
+        d = (np.asarray(x, float) - self.center) @ self.normal
+        tol = 1e-6 * self.buffer_length
+        return (d < -tol) & (d > -self.buffer_length + tol) & within(self, x)
+
     def lateral(self, x: np.ndarray) -> np.ndarray:
         """(N, D-1) coordinates of points x (N, D) along the tangents, from the centre [m]."""
         return (np.asarray(x, float) - self.center) @ self.tangents.T
@@ -245,17 +252,17 @@ def speed(inlet, area: float, t: float) -> float:
 
 
 def inflow_volume(inlet, area: float, t_end: float) -> float:
-    """Volume [m^D] an inlet brings in over [0, t_end] (integral of U A, inflow only)."""
+    """Volume [m^D] an inlet brings in over [0, t_end] (integral of U A; U >= 0, the case check)."""
     t0 = inlet.start_time
     t1 = min(t_end, inlet.end_time if inlet.end_time is not None else math.inf)
     if t1 <= t0:
         return 0.0
     if inlet.velocity_table is None:
-        return max(speed(inlet, area, t0), 0.0) * area * (t1 - t0)
+        return speed(inlet, area, t0) * area * (t1 - t0)
     ts = sorted({t0, t1, *(t for t, _ in inlet.velocity_table if t0 < t < t1)})
     vol = 0.0
     for a, b in zip(ts, ts[1:]):  # the table is linear between its rows: the trapezoid rule is exact
-        vol += 0.5 * (max(speed(inlet, area, a), 0.0) + max(speed(inlet, area, b * (1 - 1e-15)), 0.0)) * (b - a)
+        vol += 0.5 * (speed(inlet, area, a) + speed(inlet, area, b * (1 - 1e-15))) * (b - a)
     return vol * area
 
 
@@ -291,6 +298,7 @@ def check_open_boundaries(chk, v: dict, dim: int) -> None:
     thermal = v["thermal"]["enabled"]
     lo, hi = np.asarray(dom["min"], float), np.asarray(dom["max"], float)
     names: set = set()
+    built: list = []  # the patches so far
     for section, items, kind in (("inlets", inlets, INLET), ("outlets", outlets, OUTLET)):
         for i, it in enumerate(items):
             def at(key, _i=i, _it=it, _s=section):
@@ -345,6 +353,15 @@ def check_open_boundaries(chk, v: dict, dim: int) -> None:
                          f"the patch and its buffer ({patch.layers} layers, {patch.buffer_length:.4g} m deep behind it) "
                          f"inside the domain; along axis {'xyz'[a]} they span {e0:.6g} .. {e1:.6g} m, the domain "
                          f"{lo[a]:g} .. {hi[a]:g} m (enlarge [domain] min/max)", show_got=False)
+            mine = patch.buffer_points()[0]
+            for other in built:  # two buffers in one place would each drive the other's elements
+                shared = int(np.count_nonzero(other.in_buffer(mine)) + np.count_nonzero(
+                    patch.in_buffer(other.buffer_points()[0])))
+                if shared:
+                    place = "points" if it.shape in ("segment", "polygon") else "center"
+                    chk.fail(at(place), f"a buffer clear of the buffer of {other.label} (they overlap: {shared} "
+                             f"buffer points of the two lie in the other's)", show_got=False)
+            built.append(patch)
 
 
 def with_buffers(cfg, patches, x0, v0, rho0, temp0, warnings):
@@ -422,7 +439,20 @@ def within(p, x) -> np.ndarray:
     return _inside_polygon(lat, p.polygon)
 
 
-def state_capacity(cfg, patches, n_start: int, zone0) -> int:
+def check_clear_of_walls(cfg, patches, walls) -> None:
+    """CaseError for a patch with lattice points on a wall's solid side (built walls, which
+    answer ``fluid_distance``): its elements would be seeded in the wall, which does not
+    push buffer elements. An open surface has no solid side; a patch may end on a wall."""
+    for p in patches:
+        for w in walls:
+            inside = int(np.count_nonzero(w.fluid_distance(p.lattice) < 0.0))
+            if inside:
+                place = "points" if p.shape in ("segment", "polygon") else "center"
+                raise CaseError(f"{cfg.source}: {p.label} {place}: expected a patch on the fluid side of the walls; "
+                                f"{inside} of its {len(p.lattice)} lattice points are inside wall '{w.config.name}'")
+
+
+def state_capacity(cfg, patches, n_start: int) -> int:
     """Elements the state holds: [domain] capacity, or the estimate; CaseError when the
     given capacity cannot hold the start, or the inflow of a case without outlets."""
     if not patches:

@@ -41,9 +41,8 @@ EMPTY_MIRROR = 0.1  # Shepard sum below which a mirror point sees no fluid (the 
 
 @ti.data_oriented
 class OpenBoundaries:
-    def __init__(self, consts, params, state, grid, kernel, eos, patches, cfg, real):
+    def __init__(self, consts, state, grid, kernel, eos, patches, cfg, real):
         self.consts = consts
-        self.params = params
         self.state = state
         self.grid = grid
         self.kernel = kernel
