@@ -2,7 +2,7 @@
 outlets, the share of a step that their end-of-step pass takes, and the same case closed
 (inlets and outlets removed), compile excluded.
 
-    python benchmarks/open_cost.py                                  # the two cases below
+    python benchmarks/open_cost.py                                  # the three cases of DEFAULTS
     python benchmarks/open_cost.py cases/jet_cooling_3d.toml --warm 0.3 --steps 1000
 
 Per case: the open build runs to `--warm` seconds (so that a jet has reached its plate and
@@ -24,7 +24,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULTS = [("cases/jet_cooling_3d.toml", 0.3), ("cases/thermal_entry_2d.toml", 2.0)]
+DEFAULTS = [("cases/jet_cooling_3d.toml", 0.3), ("cases/channel_cylinder_2d.toml", 2.0),
+            ("cases/thermal_entry_2d.toml", 2.0)]
 
 
 def _build(case: Path, is_open: bool, arch: str, overrides=()):

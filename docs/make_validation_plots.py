@@ -11,7 +11,7 @@ prints ``taichi-sph validate`` of each run (exit status 1 when a check failed) a
 docs/images/validation_*.png (640 x 420 px: dam_break, hydrostatic_tank, poiseuille, couette,
 turbulent_channel, heated_plate, heated_channel; with ``--cases spheric2_3d`` also
 spheric2_3d, 12 min, and ``thermal_entry_2d`` thermal_entry, 1 min; ``poiseuille_open_2d``
-has no plot, only its report) against the references in cases/data/.
+and ``channel_cylinder_2d`` have no plot, only their reports) against the references in cases/data/.
 The plots are :mod:`taichi_sph.validation_plots`' (``taichi-sph validate RUN_DIR --plot``
 draws the same for one run; ``taichi-sph verify --full`` runs all the cases on a Dask cluster
 and writes them into its report).  The runs take 6 s to

@@ -73,6 +73,10 @@ NUSSELT_T = 7.541  # developed Nu = h 2H / k between plates at one temperature, 
 ENTRY_FROM_H = 1.5  # the thermal entry: Nu fitted from 1.5 H past the inlet (developed: ~1 H at Pe_H = 30) ...
 ENTRY_TO_H = 2.0  # ... to 2 H before the outlet
 ENTRY_SLAB_S0 = 5  # slabs 5 element sizes wide, across the channel, for the mixing-cup temperature
+CYLINDER_CD_TOL = 0.03  # tests/test_channel_cylinder.py: Schafer-Turek 2D-1, c_D against 5.5795
+CYLINDER_DP_TOL = 0.05  # same: p(0.15, 0.2) - p(0.25, 0.2) against 0.11752 Pa
+CYLINDER_SETTLE_S = 2.0  # s after the inflow's ramp before the means (the drag is steady 0.5-1 s after it)
+SCHAFER_TUREK = {"c_D": 5.5795, "c_L": 0.010619, "delta_p": 0.11752}  # 2D-1, Re = 20 (John 2004)
 
 
 def load_martin_moyce(path) -> tuple[np.ndarray, np.ndarray]:
@@ -642,6 +646,49 @@ def compare_thermal_entry(run_dir) -> dict:
             "last_frame": {"x": last[0], "theta": last[1], "fit_offset": last[2], "t_wall": t_wall}}
 
 
+def compare_cylinder(run_dir) -> dict:
+    """Schafer-Turek 2D-1 (cases/channel_cylinder_2d.toml): the means, from CYLINDER_SETTLE_S
+    after the inflow's ramp to the end, of the drag and lift coefficients of the wall named
+    `cylinder` (walls.csv: the fluid's force on it per m depth), c = 2 F / (rho U^2 D), and of
+    the pressure difference between the element probes `pf_0` and `pb_0` (the benchmark's
+    points in front of and behind it; `wf`, `wb`: the wall probes there, for comparison);
+    the first and second half of the window's drag, and the summary's mass balance."""
+    from .config import load
+
+    run_dir = Path(run_dir)
+    case = load(run_dir / "case.toml")
+    cylinder = next((w for w in case.walls if w.name == "cylinder"), None)
+    if cylinder is None or cylinder.radius is None:
+        raise ValueError(f"{case.source}: expected a round wall named 'cylinder'")
+    inlet = case.inlets[0]
+    if inlet.velocity_table is not None:
+        u_mean, ramp = inlet.velocity_table[-1][1], inlet.velocity_table[-1][0]
+    else:
+        u_mean, ramp = inlet.velocity, inlet.start_time
+    start = ramp + CYLINDER_SETTLE_S
+    rows = [r for r in read_rows(run_dir / "walls.csv") if r["time"] > start]
+    probes = [r for r in read_rows(run_dir / "probes.csv") if r["time"] > start]
+    if len(rows) < 2 or not probes:
+        raise ValueError(f"{run_dir / 'walls.csv'}: no rows after t = {start:g} s (the drag settles by then)")
+    diameter = 2.0 * cylinder.radius
+    q = 0.5 * case.fluid.density * u_mean ** 2 * diameter  # [N/m]: c = F / q
+    t = np.array([r["time"] for r in rows])
+    fx = np.array([r["cylinder.fx"] for r in rows])
+    fy = np.array([r["cylinder.fy"] for r in rows])
+    middle = 0.5 * (t[0] + t[-1])
+    dp = float(np.mean([r["pf_0"] - r["pb_0"] for r in probes]))
+    dp_wall = float(np.mean([r["wf"] - r["wb"] for r in probes])) if "wf" in probes[0] else float("nan")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    c_d, c_l = float(fx.mean() / q), float(fy.mean() / q)
+    return {"window": (start, float(t[-1])), "u_mean": u_mean, "diameter": diameter,
+            "s0": case.method.element_size, "c_D": c_d, "c_L": c_l, "delta_p": dp, "delta_p_wall": dp_wall,
+            "c_D_halves": (float(fx[t <= middle].mean() / q), float(fx[t > middle].mean() / q)),
+            "c_D_ratio": c_d / SCHAFER_TUREK["c_D"], "delta_p_ratio": dp / SCHAFER_TUREK["delta_p"],
+            "delta_p_wall_ratio": dp_wall / SCHAFER_TUREK["delta_p"],
+            "balance_error": float(summary.get("mass_balance_error", float("nan"))),
+            "lost": int(summary.get("particles_lost", 0))}
+
+
 # --- the verdicts of `taichi-sph validate` ----------------------------------------------------
 
 
@@ -938,6 +985,29 @@ def _thermal_entry(run_dir: Path, case, data: Path) -> Report:
     return rep
 
 
+def _cylinder(run_dir: Path, case, data: Path) -> Report:
+    r = compare_cylinder(run_dir)
+    ref = SCHAFER_TUREK
+    rep = Report(case.case.name, f"Schafer-Turek 2D-1 (Re = 20), D = {r['diameter']:g} m = {r['diameter'] / r['s0']:.3g} "
+                                 f"s0, U = {r['u_mean']:g} m/s, means over {r['window'][0]:g} s < t <= "
+                                 f"{r['window'][1]:g} s:", result=r)
+    rep.lines.append(f"  c_D {r['c_D']:.4g} vs {ref['c_D']} (halves {r['c_D_halves'][0]:.4g}, {r['c_D_halves'][1]:.4g}); "
+                     f"c_L {r['c_L']:.3g} vs {ref['c_L']}; delta_p {r['delta_p']:.4g} Pa vs {ref['delta_p']} "
+                     f"(wall probes {r['delta_p_wall']:.4g}); mass balance error {r['balance_error']:.2g}, "
+                     f"{r['lost']} lost")
+    rep.checks = [
+        ratio(f"drag coefficient c_D vs {ref['c_D']}", r["c_D_ratio"], CYLINDER_CD_TOL),
+        ratio(f"delta_p (element probes) vs {ref['delta_p']} Pa", r["delta_p_ratio"], CYLINDER_DP_TOL),
+        info(f"lift coefficient c_L vs {ref['c_L']}", r["c_L"], f"{r['c_L']:.3g}",
+             "not resolved: the window's mean scatters by more than the value"),
+        info("delta_p (wall probes) vs the reference", r["delta_p_wall_ratio"] - 1.0,
+             _pct(r["delta_p_wall_ratio"] - 1.0, True), "the wall load over an arc of a kernel radius"),
+        Check("mass balance error (of the mass that passed)", r["balance_error"], f"{r['balance_error']:.2g}",
+              f"within +-{OPEN_BALANCE_TOL:g}", bool(abs(r["balance_error"]) <= OPEN_BALANCE_TOL)),
+    ]
+    return rep
+
+
 VALIDATION_CASES = {  # case name: its comparison (the shipped cases/NAME.toml)
     "dam_break_2d": _dam_break,
     "hydrostatic_tank_2d": _hydrostatic,
@@ -953,6 +1023,7 @@ LONG_CASES = {
     "spheric2_3d": _spheric2,
     "poiseuille_open_2d": _open_poiseuille,  # 5 s of flow; verify's quick mode has no coarse version yet
     "thermal_entry_2d": _thermal_entry,  # 20 s of flow
+    "channel_cylinder_2d": _cylinder,  # 14 s of flow, 3 min
 }
 COMPARISONS = {**VALIDATION_CASES, **LONG_CASES}
 

@@ -32,6 +32,7 @@ ELEMENTS = {  # elements each shipped case seeds (measured; the counts its comme
     "dam_break_2d": 5000,  # 50 x 100
     "poiseuille_open_2d": 2520,  # 120 x 20 fluid + two buffers of 20 x 3
     "thermal_entry_2d": 3320,  # 160 x 20 fluid + two buffers of 20 x 3
+    "channel_cylinder_2d": 9178,  # the 220 x 41 channel less the cylinder, and two buffers of 41 x 3
     "jet_cooling_3d": 444,  # a 12 x 12 x 2 film + the nozzle's buffer of 52 x 3 (the drain's starts empty)
     "box_drop_3d": 25600,  # 40 x 40 x 16 (the crate starts above the water)
     "dam_break_3d": 32000,  # 20 x 40 x 40
