@@ -87,7 +87,7 @@ def _pass_alone(sim, steps: int) -> float:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("case", nargs="?", help="a case with inlets or outlets (default: the two shipped ones)")
+    ap.add_argument("case", nargs="?", help="a case with inlets or outlets (default: the three of DEFAULTS)")
     ap.add_argument("--warm", type=float, default=None, help="simulated seconds before the timing [s]")
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--arch", default="cpu")

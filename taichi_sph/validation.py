@@ -488,13 +488,10 @@ def compare_open_poiseuille(run_dir) -> dict:
 
     run_dir = Path(run_dir)
     case = load(run_dir / "case.toml")
-    inlet = case.inlets[0]
+    inlet, = _segments(case, need_outlet=False)
     (x0, y0), (x1, y1) = inlet.points
     gap = float(np.hypot(x1 - x0, y1 - y0))
-    if inlet.velocity_table is not None:
-        u_mean, ramp = inlet.velocity_table[-1][1], inlet.velocity_table[-1][0]
-    else:
-        u_mean, ramp = (inlet.velocity if inlet.velocity is not None else inlet.flow_rate / gap), inlet.start_time
+    u_mean, ramp = _inflow(case, inlet)
     start = ramp + OPEN_SETTLE_S
     probes = [r for r in read_rows(run_dir / "probes.csv") if r["time"] > start]
     if not probes:
@@ -518,12 +515,14 @@ def compare_open_poiseuille(run_dir) -> dict:
             "lost": int(summary.get("particles_lost", 0))}
 
 
-def graetz_decay(pe_h: float, n: int = 400) -> float:
-    """lambda H of the developed temperature between plates at one temperature, with axial
+def graetz_mode(pe_h: float, n: int = 400) -> dict:
+    """The developed temperature between two plates at one temperature, with axial
     conduction: T_w - T = f(y) exp(-lambda x) in u(y) dT/dx = alpha (T_xx + T_yy) with the
     parabolic u of mean U, Pe_H = U H / alpha; f'' + (lambda Pe_H u/U + lambda^2) f = 0 (y, x
     in units of H), f = 0 on both plates.  Bisection on the smallest eigenvalue of the
-    finite-difference operator (second order, n points across)."""
+    finite-difference operator (second order, n points across).  Returns {"lambda_h",
+    "mean_over_bulk": the area mean of f over its mixing-cup mean sum u f / sum u,
+    "nusselt": the flux Nu = 2H f'(0) / f_b (second-order one-sided f'(0))}."""
     h = 1.0 / (n + 1)
     y = h * np.arange(1, n + 1)
     u = 6.0 * y * (1.0 - y)
@@ -538,14 +537,42 @@ def graetz_decay(pe_h: float, n: int = 400) -> float:
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if lowest(mid) > 0.0 else (lo, mid)
-    return 0.5 * (lo + hi)
+    lam = 0.5 * (lo + hi)
+    f = np.abs(np.linalg.eigh(lap - np.diag(lam * pe_h * u + lam ** 2))[1][:, 0])
+    bulk = float(np.sum(u * f) / np.sum(u))
+    slope = (4.0 * f[0] - f[1]) / (2.0 * h)  # f(0) = 0
+    mean = float(np.sum(f)) * h  # the integral over the gap (f = 0 on the plates)
+    return {"lambda_h": lam, "mean_over_bulk": mean / bulk, "nusselt": float(2.0 * slope / bulk)}
 
 
-def nusselt_of_decay(lam_h: float, pe_h: float) -> float:
-    """Nu = h 2H / k of a developed decay theta_b ~ exp(-lambda x) between two heated plates:
-    a slice's heat balance 2 q = rho c_p U H lambda theta_b + k H lambda^2 theta_b (advection
-    and axial conduction) with q = h theta_b gives Nu = Pe_H (lambda H) + (lambda H)^2."""
-    return pe_h * lam_h + lam_h ** 2
+def nusselt_of_decay(lam_h: float, pe_h: float, mean_over_bulk: float) -> float:
+    """Nu = h 2H / k of a developed decay theta ~ exp(-lambda x) between two heated plates:
+    a slice's heat balance 2 q = rho c_p U H lambda theta_b + k H lambda^2 theta_m (advection
+    of the mixing-cup theta_b, axial conduction of the area mean theta_m) with q = h theta_b
+    gives Nu = Pe_H (lambda H) + (lambda H)^2 theta_m / theta_b (docs/open_boundaries.md (O-5))."""
+    return pe_h * lam_h + lam_h ** 2 * mean_over_bulk
+
+
+def _inflow(case, inlet) -> tuple[float, float]:
+    """(mean speed U [m/s] after the inlet's ramp, the time [s] the ramp ends) of an inlet."""
+    if inlet.velocity_table is not None:
+        return float(inlet.velocity_table[-1][1]), float(inlet.velocity_table[-1][0])
+    if inlet.velocity is not None:
+        return float(inlet.velocity), float(inlet.start_time)
+    from .openings.patches import patches_of
+
+    area = next(p.area for p in patches_of(case) if p.name == inlet.name)
+    return float(inlet.flow_rate) / area, float(inlet.start_time)
+
+
+def _segments(case, need_outlet: bool = True):
+    """The first inlet (and outlet) of a 2D channel case; ValueError unless they are segments."""
+    if not case.inlets or (need_outlet and not case.outlets):
+        raise ValueError(f"{case.source}: expected an inlet" + (" and an outlet" if need_outlet else ""))
+    entries = [case.inlets[0]] + ([case.outlets[0]] if need_outlet else [])
+    if any(e.shape != "segment" for e in entries):
+        raise ValueError(f"{case.source}: expected a 2D channel: a segment inlet" + (" and outlet" if need_outlet else ""))
+    return entries
 
 
 def compare_thermal_entry(run_dir) -> dict:
@@ -553,19 +580,20 @@ def compare_thermal_entry(run_dir) -> dict:
     between plates H apart at T_w, entering at T_in.  Per frame after the start-up, the
     mixing-cup temperature T_b = sum u T / sum u of the fluid in slabs ENTRY_SLAB_S0 s0 wide,
     ln(T_w - T_b) fitted linearly from ENTRY_FROM_H H past the inlet to ENTRY_TO_H H before
-    the outlet gives the decay lambda and Nu (:func:`nusselt_of_decay`); the frames' mean
-    against NUSSELT_T, and lambda H against :func:`graetz_decay` (exact at this Pe_H).  The
-    energy balance over the same time: the fluid's sum m c_p (T - T_ref) from the first to
-    the last frame against the integrals (trapezoid over the history rows) of the enthalpy
-    flows, the walls' heat and the conduction across the patches.  The start-up ends when
+    the outlet gives the decay lambda and Nu (:func:`nusselt_of_decay`, with the frame's
+    theta_m / theta_b of the same slabs); the frames' mean against NUSSELT_T, and lambda H
+    against :func:`graetz_mode` (exact at this Pe_H).  The energy balance over the same
+    time: the fluid's sum m c_p (T - T_ref) from the first to the last frame against the
+    enthalpy flows (means between rows, times their intervals) and the integrals (trapezoid
+    over the rows) of the walls' heat and the conduction across the patches.  The start-up ends when
     the fluid that entered after the inflow's ramp has passed the fitted range's end."""
     from .config import load
 
     run_dir = Path(run_dir)
     case = load(run_dir / "case.toml")
-    if not case.thermal.enabled or not case.inlets or not case.outlets:
-        raise ValueError(f"{case.source}: expected a thermal run with an inlet and an outlet")
-    inlet, outlet = case.inlets[0], case.outlets[0]
+    if not case.thermal.enabled:
+        raise ValueError(f"{case.source}: expected a run with [thermal] enabled = true")
+    inlet, outlet = _segments(case)
     hot = [w for w in case.walls if w.temperature is not None]
     if not hot or len({w.temperature for w in hot}) != 1:
         raise ValueError(f"{case.source}: expected walls at one fixed temperature")
@@ -574,10 +602,7 @@ def compare_thermal_entry(run_dir) -> dict:
     gap = float(np.linalg.norm(p1 - p0))
     normal = np.asarray(inlet.normal, float) / np.linalg.norm(inlet.normal)
     length = float(np.dot(np.asarray(outlet.points[0], float) - p0, normal))
-    if inlet.velocity_table is not None:
-        u_mean, ramp = inlet.velocity_table[-1][1], inlet.velocity_table[-1][0]
-    else:
-        u_mean, ramp = (inlet.velocity if inlet.velocity is not None else inlet.flow_rate / gap), inlet.start_time
+    u_mean, ramp = _inflow(case, inlet)
     fl = case.fluid
     alpha = fl.thermal_conductivity / (fl.density * fl.specific_heat)
     pe_h = u_mean * gap / alpha
@@ -601,46 +626,55 @@ def compare_thermal_entry(run_dir) -> dict:
         along = (x[fluid, :dim] - p0) @ normal
         u = d["velocity"][fluid, :dim] @ normal
         slab = np.digitize(along, edges) - 1
-        centres, theta = [], []
+        centres, theta, area_mean = [], [], []
         for k in range(len(edges) - 1):
             mine = slab == k
             flux = float(np.sum(u[mine]))
             if flux > 0.0:
                 centres.append(0.5 * (edges[k] + edges[k + 1]))
                 theta.append(t_wall - float(np.sum(u[mine] * temp[mine])) / flux)
+                area_mean.append(t_wall - float(np.mean(temp[mine])))
         theta = np.asarray(theta)
-        if len(theta) < 3 or np.any(theta <= 0.0):
+        if len(theta) < 3:
+            raise ValueError(f"{run_dir}: frame at t = {t:g} s: fewer than 3 slabs of the fitted range hold fluid "
+                             f"moving downstream")
+        if np.any(theta <= 0.0):
             raise ValueError(f"{run_dir}: frame at t = {t:g} s: the fluid is not below the wall temperature "
                              f"over the fitted range")
         slope, offset = np.polyfit(centres, np.log(theta), 1)
-        frames.append((t, -float(slope) * gap))
+        frames.append((t, -float(slope) * gap, float(np.mean(np.asarray(area_mean) / theta))))
         last = (np.asarray(centres), theta, float(offset))
     if not frames:
         raise ValueError(f"{run_dir}: no frame after t = {settled:g} s (the start-up): run the case to its end time")
     lam_h = float(np.mean([f[1] for f in frames]))
-    nusselt = float(np.mean([nusselt_of_decay(f[1], pe_h) for f in frames]))
-    exact = graetz_decay(pe_h)
+    nusselt = float(np.mean([nusselt_of_decay(f[1], pe_h, f[2]) for f in frames]))
+    mode = graetz_mode(pe_h)
+    exact = mode["lambda_h"]
     t0 = frames[0][0]
     t1 = energy[-1][0]
     e0 = next(e for t, e in energy if abs(t - t0) < 1e-9)
 
-    def integral(path, columns):
-        rows = [r for r in read_rows(path) if t0 - 1e-9 <= r["time"] <= t1 + 1e-9]
+    def rows_of(path):
+        return [r for r in read_rows(path) if t0 - 1e-9 <= r["time"] <= t1 + 1e-9]
+
+    def trapezoid(rows, columns):  # of rates at the rows' times
         t = np.array([r["time"] for r in rows])
         return {c: float(np.trapezoid([r[c] for r in rows], t)) for c in columns}
 
     names = [p.name for p in (*case.inlets, *case.outlets)]
-    flows = integral(run_dir / "boundaries.csv", [f"{n}.{q}" for n in names for q in ("enthalpy_flow", "conduction")])
-    enthalpy = (sum(flows[f"{p.name}.enthalpy_flow"] for p in case.inlets)
-                - sum(flows[f"{p.name}.enthalpy_flow"] for p in case.outlets))
-    conduction = sum(flows[f"{n}.conduction"] for n in names)
-    heat = sum(integral(run_dir / "walls.csv", [f"{w.name}.heat" for w in case.walls]).values())
+    rows = rows_of(run_dir / "boundaries.csv")
+    # an enthalpy flow is the mean since the row before: exact as rate x interval
+    carried = {n: float(sum(b[f"{n}.enthalpy_flow"] * (b["time"] - a["time"]) for a, b in zip(rows, rows[1:])))
+               for n in names}
+    enthalpy = sum(carried[p.name] for p in case.inlets) - sum(carried[p.name] for p in case.outlets)
+    conduction = sum(trapezoid(rows, [f"{n}.conduction" for n in names]).values())
+    heat = sum(trapezoid(rows_of(run_dir / "walls.csv"), [f"{w.name}.heat" for w in case.walls]).values())
     change = energy[-1][1] - e0
     residual = change - (enthalpy + heat + conduction)
     return {"window": (t0, t1), "frames": len(frames), "gap": gap, "u_mean": u_mean, "pe_h": pe_h,
             "fit_range": (lo, hi), "lambda_h": lam_h, "lambda_h_exact": exact,
             "lambda_ratio": lam_h / exact, "nusselt": nusselt, "nusselt_ratio": nusselt / NUSSELT_T,
-            "nusselt_exact": nusselt_of_decay(exact, pe_h),
+            "nusselt_exact": mode["nusselt"],
             "energy_change": change, "enthalpy_net": enthalpy, "wall_heat": heat, "patch_conduction": conduction,
             "energy_error": residual / heat if heat else float("nan"),
             "last_frame": {"x": last[0], "theta": last[1], "fit_offset": last[2], "t_wall": t_wall}}
@@ -660,11 +694,8 @@ def compare_cylinder(run_dir) -> dict:
     cylinder = next((w for w in case.walls if w.name == "cylinder"), None)
     if cylinder is None or cylinder.radius is None:
         raise ValueError(f"{case.source}: expected a round wall named 'cylinder'")
-    inlet = case.inlets[0]
-    if inlet.velocity_table is not None:
-        u_mean, ramp = inlet.velocity_table[-1][1], inlet.velocity_table[-1][0]
-    else:
-        u_mean, ramp = inlet.velocity, inlet.start_time
+    inlet, = _segments(case, need_outlet=False)
+    u_mean, ramp = _inflow(case, inlet)
     start = ramp + CYLINDER_SETTLE_S
     rows = [r for r in read_rows(run_dir / "walls.csv") if r["time"] > start]
     probes = [r for r in read_rows(run_dir / "probes.csv") if r["time"] > start]
@@ -978,7 +1009,7 @@ def _thermal_entry(run_dir: Path, case, data: Path) -> Report:
     rep.checks = [
         ratio(f"developed Nu vs {NUSSELT_T}", r["nusselt_ratio"], NUSSELT_TOL),
         info("decay lambda H vs the developed mode at this Pe_H", r["lambda_ratio"] - 1.0,
-             _pct(r["lambda_ratio"] - 1.0, True), "graetz_decay: the same flow with axial conduction"),
+             _pct(r["lambda_ratio"] - 1.0, True), "graetz_mode: the same flow with axial conduction"),
         Check("energy balance error (of the wall heat)", r["energy_error"], _pct(r["energy_error"], True),
               f"within +-{_pct(ENTRY_ENERGY_TOL)}", bool(abs(r["energy_error"]) <= ENTRY_ENERGY_TOL)),
     ]

@@ -1,7 +1,7 @@
 """Schafer-Turek 2D-1 (cases/channel_cylinder_2d.toml, D = 10 s0), its quick version (8 s
 instead of 14 s; taichi_sph.validation compare_cylinder): the flow past the cylinder runs
 whole, its mass balance closes, and the drag and pressure difference are compared with
-the benchmark at the issue's tolerances, which this model does not meet yet (strict xfail:
+the benchmark at the issue's tolerances, which this model does not meet yet (xfail:
 measured c_D +7.2 %, delta_p +6.0 % in this run; the shipped 14 s run +6.1 % and +1.3 %)."""
 
 from pathlib import Path
@@ -47,7 +47,8 @@ def test_drag_coefficient_against_schafer_turek(cylinder):
 
 
 @pytest.mark.validation
-@pytest.mark.xfail(strict=True, reason="delta_p +6.0 % over 6-8 s (shipped 14 s: +1.3 %; D = 20 s0: +24 %)")
+# not strict: +6.0 % lies close to the 5 % bound, and the value is not converged (D = 20 s0: +24 %)
+@pytest.mark.xfail(strict=False, reason="delta_p +6.0 % over 6-8 s (shipped 14 s: +1.3 %; D = 20 s0: +24 %)")
 def test_pressure_difference_against_schafer_turek(cylinder):
     summary, out = cylinder
     assert abs(compare_cylinder(out)["delta_p_ratio"] - 1.0) < CYLINDER_DP_TOL

@@ -352,6 +352,7 @@ def test_energy_balance_of_a_jet_on_a_hot_plate():
     assert heat > 0 and sim.boundary_totals()["drain"]["elements"] > 0 and sim.n_lost == 0
     assert set(sim.boundary_conduction()) == {"nozzle", "drain"}
     residual = (e1 - e0) - (flows + heat + conduction)
-    # the inlet's smooth count runs ahead of or behind its whole elements by < 1 layer of 8
-    phase = 8 * m_cp * abs(290.0 - 300.0)
-    assert abs(residual) < ENERGY_TOL * heat + phase, (residual, heat, conduction, flows, e1 - e0)
+    # The inlet's smooth count runs ahead of or behind its whole elements by up to a layer
+    # (8 m c_p |T_in - T_ref|); 0.2 s is 80 of its periods d_n / U = 2.5 ms, so that cancels.
+    # Measured: the residual 1.8e-6 of the wall heat, the conduction 5.6e-4 of it (26 J/m).
+    assert abs(residual) < 0.1 * abs(conduction) and abs(residual) < ENERGY_TOL * heat, (residual, heat, conduction)

@@ -1,7 +1,8 @@
 """The thermal entry between heated plates (cases/thermal_entry_2d.toml, 20 elements across):
 the developed Nusselt number against 7.541 (Shah & London 1978) and the energy balance with
 the open boundaries' enthalpy flows and patch conduction (taichi_sph.validation
-compare_thermal_entry); the developed mode of graetz_decay against its closed forms."""
+compare_thermal_entry); the developed mode of graetz_mode against its closed forms, and
+nusselt_of_decay against the mode's flux Nu."""
 
 from pathlib import Path
 
@@ -10,19 +11,31 @@ import pytest
 
 from taichi_sph import Simulation
 from taichi_sph.validation import (ENTRY_ENERGY_TOL, NUSSELT_T, NUSSELT_TOL, compare_thermal_entry, evaluate,
-                                   graetz_decay, nusselt_of_decay)
+                                   graetz_mode, nusselt_of_decay)
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_graetz_decay_without_flow_is_the_conduction_mode():
-    # Pe = 0: f'' + lambda^2 f = 0, f(0) = f(H) = 0 gives lambda H = pi (second-order grid: ~1e-5)
-    assert graetz_decay(0.0) == pytest.approx(np.pi, rel=1e-4)
+def test_graetz_mode_without_flow_is_the_conduction_mode():
+    # Pe = 0: f'' + lambda^2 f = 0, f(0) = f(H) = 0 gives f = sin(pi y / H), lambda H = pi, and
+    # with f_b = sum u f / sum u = 24 / pi^3 the flux Nu = 2 pi / f_b = pi^4 / 12 = 8.117
+    # (Shah & London's 8.118 for parallel plates at Pe -> 0); second-order grid: ~1e-5
+    mode = graetz_mode(0.0)
+    assert mode["lambda_h"] == pytest.approx(np.pi, rel=1e-4)
+    assert mode["nusselt"] == pytest.approx(np.pi ** 4 / 12, rel=1e-3)
+    assert mode["mean_over_bulk"] == pytest.approx((2 / np.pi) / (24 / np.pi ** 3), rel=1e-3)
 
 
-def test_graetz_decay_at_high_peclet_number_gives_7_541():
+@pytest.mark.parametrize("pe_h", [0.0, 5.0, 30.0, 1000.0])
+def test_nusselt_of_the_decay_is_the_flux_nusselt_number(pe_h):
+    # the slice balance (O-5) on the exact mode gives its wall-flux Nu at every Pe
+    mode = graetz_mode(pe_h)
+    assert nusselt_of_decay(mode["lambda_h"], pe_h, mode["mean_over_bulk"]) == pytest.approx(mode["nusselt"], rel=2e-3)
+
+
+def test_graetz_mode_at_high_peclet_number_gives_7_541():
     # axial conduction vanishes as Pe grows: Nu -> 7.541 (the 400-point grid: ~1e-4)
-    assert nusselt_of_decay(graetz_decay(1000.0), 1000.0) == pytest.approx(NUSSELT_T, rel=1e-3)
+    assert graetz_mode(1000.0)["nusselt"] == pytest.approx(NUSSELT_T, rel=1e-3)
 
 
 @pytest.fixture(scope="module")

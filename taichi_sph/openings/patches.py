@@ -286,6 +286,11 @@ def estimated_capacity(cfg, n_start: int, patches) -> int:
     return est
 
 
+def placing_key(shape: str) -> str:
+    """The key that places a patch of this shape: what a message about its position names."""
+    return "points" if shape in ("segment", "polygon") else "center"
+
+
 def check_open_boundaries(chk, v: dict, dim: int) -> None:
     """Cross-checks of [[inlets]] and [[outlets]] (config._cross_check's part): names, one speed
     key per inlet, shapes, buffers inside the domain, thermal keys."""
@@ -348,7 +353,7 @@ def check_open_boundaries(chk, v: dict, dim: int) -> None:
                        if not periodic[a] and (ends[:, a].min() < lo[a] - tol or ends[:, a].max() > hi[a] + tol)]
             if outside:
                 a, e0, e1 = outside[0]
-                place = "points" if it.shape in ("segment", "polygon") else "center"
+                place = placing_key(it.shape)
                 chk.fail(at("layers" if it.layers is not None else place),
                          f"the patch and its buffer ({patch.layers} layers, {patch.buffer_length:.4g} m deep behind it) "
                          f"inside the domain; along axis {'xyz'[a]} they span {e0:.6g} .. {e1:.6g} m, the domain "
@@ -358,7 +363,7 @@ def check_open_boundaries(chk, v: dict, dim: int) -> None:
                 shared = int(np.count_nonzero(other.in_buffer(mine)) + np.count_nonzero(
                     patch.in_buffer(other.buffer_points()[0])))
                 if shared:
-                    place = "points" if it.shape in ("segment", "polygon") else "center"
+                    place = placing_key(it.shape)
                     chk.fail(at(place), f"a buffer clear of the buffer of {other.label} (they overlap: {shared} "
                              f"buffer points of the two lie in the other's)", show_got=False)
             built.append(patch)
@@ -447,7 +452,7 @@ def check_clear_of_walls(cfg, patches, walls) -> None:
         for w in walls:
             inside = int(np.count_nonzero(w.fluid_distance(p.lattice) < 0.0))
             if inside:
-                place = "points" if p.shape in ("segment", "polygon") else "center"
+                place = placing_key(p.shape)
                 raise CaseError(f"{cfg.source}: {p.label} {place}: expected a patch on the fluid side of the walls; "
                                 f"{inside} of its {len(p.lattice)} lattice points are inside wall '{w.config.name}'")
 
