@@ -28,6 +28,12 @@ CASES = {
 }
 
 
+def statistics(arr) -> list[float]:
+    """Per component the mean and the root mean square over the elements (float64)."""
+    a = np.asarray(arr, np.float64).reshape(len(arr), -1)
+    return np.concatenate([a.mean(axis=0), np.sqrt((a ** 2).mean(axis=0))]).tolist()
+
+
 def fingerprint(case: str, overrides: list[str]) -> dict:
     from taichi_sph.simulation import Simulation
 
@@ -35,9 +41,10 @@ def fingerprint(case: str, overrides: list[str]) -> dict:
     for _ in range(STEPS):
         sim.step()
     order = np.argsort(sim.ids())
-    out = {}
+    out = {"stats": {}}
     for key, arr in (("x", sim.positions()), ("v", sim.velocities()), ("rho", sim.densities())):
         out[key] = hashlib.sha256(np.ascontiguousarray(arr[order]).tobytes()).hexdigest()
+        out["stats"][key] = statistics(arr)
     out["time"] = float(sim.time)
     out["wall_forces"] = {k: np.asarray(f, np.float64).tolist() for k, f in sorted(sim.wall_forces().items())}
     return out
@@ -45,4 +52,6 @@ def fingerprint(case: str, overrides: list[str]) -> dict:
 
 if __name__ == "__main__":
     names = sys.argv[1:] or list(CASES)
-    REFERENCE.write_text(json.dumps({n: fingerprint(*CASES[n]) for n in names}, indent=1) + "\n")
+    ref = json.loads(REFERENCE.read_text()) if REFERENCE.exists() else {}
+    ref.update({n: fingerprint(*CASES[n]) for n in names})
+    REFERENCE.write_text(json.dumps(ref, indent=1) + "\n")
