@@ -616,13 +616,13 @@ def compare_thermal_entry(run_dir) -> dict:
     mass = fl.density * s0 ** case.case.dimension
     t_ref = fl.initial_temperature
     frames, energy = [], []
+    dim = len(normal)  # the frames' points are 3D
     for t, x, d in _frame_data(run_dir, "temperature", "velocity", "zone"):
         fluid = d["zone"] < 0
         temp = d["temperature"][fluid].astype(float)
         energy.append((t, mass * fl.specific_heat * float(np.sum(temp - t_ref))))
         if t < settled - 1e-9:
             continue
-        dim = len(normal)  # the frames' points are 3D
         along = (x[fluid, :dim] - p0) @ normal
         u = d["velocity"][fluid, :dim] @ normal
         slab = np.digitize(along, edges) - 1
@@ -978,6 +978,12 @@ def _spheric2(run_dir: Path, case, data: Path) -> Report:
     return rep
 
 
+def mass_balance_check(error: float) -> Check:
+    """The open boundaries' mass balance error (summary.json, of the mass that passed) within OPEN_BALANCE_TOL."""
+    return Check("mass balance error (of the mass that passed)", error, f"{error:.2g}",
+                 f"within +-{OPEN_BALANCE_TOL:g}", bool(abs(error) <= OPEN_BALANCE_TOL))
+
+
 def _open_poiseuille(run_dir: Path, case, data: Path) -> Report:
     r = compare_open_poiseuille(run_dir)
     rep = Report(case.case.name, f"Open plane Poiseuille flow, gap H = {r['gap']:g} m, mean inflow U = "
@@ -990,8 +996,7 @@ def _open_poiseuille(run_dir: Path, case, data: Path) -> Report:
         ratio("centreline speed vs 1.5 U", r["centre_ratio"], OPEN_CENTRELINE_TOL),
         ratio("pressure gradient vs -12 mu U / H^2", r["gradient_ratio"], OPEN_GRADIENT_TOL),
         ratio("inflow vs rho0 U H", r["inflow_ratio"], OPEN_INFLOW_TOL),
-        Check("mass balance error (of the mass that passed)", r["balance_error"], f"{r['balance_error']:.2g}",
-              f"within +-{OPEN_BALANCE_TOL:g}", bool(abs(r["balance_error"]) <= OPEN_BALANCE_TOL)),
+        mass_balance_check(r["balance_error"]),
     ]
     return rep
 
@@ -1033,8 +1038,7 @@ def _cylinder(run_dir: Path, case, data: Path) -> Report:
              "not resolved: the window's mean scatters by more than the value"),
         info("delta_p (wall probes) vs the reference", r["delta_p_wall_ratio"] - 1.0,
              _pct(r["delta_p_wall_ratio"] - 1.0, True), "the wall load over an arc of a kernel radius"),
-        Check("mass balance error (of the mass that passed)", r["balance_error"], f"{r['balance_error']:.2g}",
-              f"within +-{OPEN_BALANCE_TOL:g}", bool(abs(r["balance_error"]) <= OPEN_BALANCE_TOL)),
+        mass_balance_check(r["balance_error"]),
     ]
     return rep
 

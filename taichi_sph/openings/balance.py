@@ -4,12 +4,12 @@ Per patch: ``elements`` (net count: inlets in, outlets out), ``mass`` [kg] (2D: 
 depth) = elements x m, ``volume`` [m^3] (2D: m^2 per m) = sum m / rho at the crossing, and
 with the thermal model ``enthalpy`` [J] = sum m c_p (T - T_ref) at the crossing, T_ref the
 fluid's initial temperature (``Constants.t_ref``): d/dt sum m c_p (T - T_ref) over the fluid
-= enthalpy in - out + wall heat, less the conduction between the fluid and the buffers
-across the patches, which is not counted.  (Against T_ref, not 0 K, so that the inlets'
-smooth count below, which runs ahead of or behind the whole elements by a fraction of a
-layer, shifts the balance by that fraction of m c_p (T_in - T_ref) only.)  The flows of
-``boundaries.csv`` are the differences of these between two rows over the time between
-them.
+= enthalpy in - out + wall heat + the conduction across the patches, which
+:mod:`.patch_heat` gives as a rate (boundaries.csv ``<name>.conduction``). (Against T_ref,
+not 0 K, so that the inlets' smooth count below, which runs ahead of or behind the whole
+elements by a fraction of a layer, shifts the balance by that fraction of m c_p (T_in -
+T_ref) only.) The flows of ``boundaries.csv`` are the differences of these between two rows
+over the time between them.
 
 An inlet's lattice crosses its patch a whole layer at a time, every d_n / U, so the count
 of an inlet jumps; its mass, volume and enthalpy add the part of the buffer in progress
